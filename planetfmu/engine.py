@@ -1,0 +1,577 @@
+"""Exact time integration of the Lin & Parker model with square-wave mesh stiffness.
+
+Between two stiffness switching instants the model is linear and time
+invariant, x' = A_k x + b_k*torque, so it is advanced exactly with the
+eigendecomposition of A_k: in modal coordinates z of segment k,
+z(t) = exp(lambda_k*t) * z(0).  At a switching instant the state is carried
+over continuously into the modal coordinates of the next segment.  Switching
+instants are computed from the mesh phase, so none is missed or shifted, and
+the extremely stiff ring support (an overdamped pole near -1e9 1/s) is
+integrated exactly instead of ringing or forcing tiny steps.
+
+The mesh phase is integrated from the speed, which (like the torque) is held
+over each call to :meth:`Engine.advance`.  Modal data depend on the carrier
+speed only (gyroscopic and centripetal terms) and are cached per speed.
+
+The rigid-body rotation of sun, planets and carrier (free when the sun and
+carrier have no torsional support) is removed by a mean-axis constraint: the
+state lives in the M-orthogonal complement of the rigid-body mode.  The speed
+is prescribed kinematically and the balanced static load does no work on the
+rigid rotation.  At zero speed the constraint is exact (elastic modes are
+M-orthogonal to it); at speed it drops the gyroscopic and centripetal coupling
+into the rigid rotation, of relative order Omega^2*m_p/k (about 1e-5 here),
+which in the unconstrained rotating-frame linearisation makes the rigid
+rotation slowly unstable (a growth rate of order Omega).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .config import GearSet
+from .errors import ConfigError, InputError
+from .kinematics import carrier_speed as carrier_speed_of
+from .mesh_stiffness import MeshSchedule
+from .model import CENTRAL_BODIES, StructuralModel
+
+__all__ = ["Engine", "Samples", "START_STATES", "output_names"]
+
+START_STATES = ("periodic", "static", "rest")
+# Generalized eigenvalues omega^2 below this fraction of the largest are rigid-body
+# modes: roundoff puts them near eps*max (1e-16), real modes are above 1e-8*max.
+_RIGID_FRACTION = 1e-12
+_CACHE_SIZE = 16
+
+
+def output_names(planets: int) -> list[str]:
+    """Names of the engine's output channels, in the order of :attr:`Samples.values`."""
+    names = ["ring_acc_x", "ring_acc_y"]
+    names += [f"sun_mesh_force_{i + 1}" for i in range(planets)]
+    names += [f"ring_mesh_force_{i + 1}" for i in range(planets)]
+    names += [f"v_{i + 1}" for i in range(planets)]
+    return names
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Outputs of one :meth:`Engine.advance` call.
+
+    Attributes
+    ----------
+    times : ndarray (K,)
+        Sample instants, or interval centres for means (s).
+    carrier_angle : ndarray (K,)
+        Carrier angle in the fixed frame, unwrapped (rad).
+    values : ndarray (K, 2 + 3N)
+        Channels named by :func:`output_names`: ring acceleration x, y in the
+        carrier frame (m/s^2), sun and ring mesh forces of each planet (N),
+        v_i = dynamic part of planet i's ring-mesh force / ring mass (m/s^2).
+    """
+
+    times: np.ndarray
+    carrier_angle: np.ndarray
+    values: np.ndarray
+
+
+class _SpeedDynamics:
+    """Modal data of every stiffness segment at one carrier speed."""
+
+    def __init__(self, engine: "Engine", input_speed: float):
+        self.input_speed = input_speed
+        self.carrier_speed = carrier_speed_of(engine.gearset, input_speed)
+        self.mesh_frequency = engine.gearset.geometry.ring_teeth * self.carrier_speed / (2 * math.pi)
+        sched = engine.schedule
+        S = sched.segments
+        m = engine.state_size
+        nr = m // 2
+        Mr_inv = engine._mass_inv
+        damping = engine._damping + self.carrier_speed * engine._gyro
+        scale = engine._state_scale
+        lam = np.empty((S, m), complex)
+        V = np.empty((S, m, m), complex)
+        Vinv = np.empty((S, m, m), complex)
+        xeq = np.zeros((S, m))
+        out_modal = np.empty((S, engine.output_count, m), complex)
+        out_eq = np.empty((S, engine.output_count))
+        for k in range(S):
+            A, stiffness = engine._state_matrix(sched.segment_stiffness[k], self.carrier_speed, damping)
+            xeq[k, :nr] = np.linalg.solve(stiffness, engine._load)
+            # Eigenvectors of the velocity-scaled matrix are well conditioned
+            # (cond ~ 20 instead of ~ 5e5), which keeps switching exact to 1e-13.
+            w, vec = scipy.linalg.eig(A * scale[:, None] / scale[None, :])
+            lam[k] = w
+            V[k] = vec / scale[:, None]
+            Vinv[k] = np.linalg.inv(vec) * scale[None, :]
+            H, h = engine._output_map(sched.segment_stiffness[k], A)
+            out_modal[k] = H @ V[k]
+            out_eq[k] = H @ xeq[k] + h
+        self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
+        self.out_modal, self.out_eq = out_modal, out_eq
+        nxt = np.roll(np.arange(S), -1)
+        # z in segment k+1 coordinates = trans[k] @ z_k + trans_offset[k]*torque
+        self.trans = np.einsum("kij,kjl->kil", Vinv[nxt], V)
+        self.trans_offset = np.einsum("kij,kj->ki", Vinv[nxt], xeq - xeq[nxt])
+        if self.mesh_frequency > 0:
+            durations = sched.segment_lengths / self.mesh_frequency
+            self.durations = durations
+            full = np.exp(lam * durations[:, None])
+            # Maps from the start of segment 0 to the start of segment k.
+            P = np.empty((S + 1, m, m), complex)
+            p = np.empty((S + 1, m), complex)
+            P[0], p[0] = np.eye(m), 0.0
+            for k in range(S):
+                step = self.trans[k] * full[k][None, :]
+                P[k + 1] = step @ P[k]
+                p[k + 1] = step @ p[k] + self.trans_offset[k]
+            self.from_cycle_start, self.from_cycle_start_offset = P[:S], p[:S]
+            self.cycle_map, self.cycle_offset = P[S], p[S]
+
+    def periodic_start(self, torque: float) -> np.ndarray:
+        """Modal state at the start of segment 0 on the periodic steady state."""
+        m = self.cycle_map.shape[0]
+        return np.linalg.solve(np.eye(m) - self.cycle_map, self.cycle_offset * torque)
+
+
+class Engine:
+    """Stateful exact integrator of one gear set, advanced one call at a time.
+
+    Parameters
+    ----------
+    gearset : GearSet
+        The gear set; its operating point gives the initial speed and torque.
+    start : {"periodic", "static", "rest"}
+        Initial state: the periodic steady state at the initial speed and
+        torque (default; static equilibrium of the current stiffness at zero
+        speed), the static equilibrium at mean mesh stiffness, or all zero.
+    input_speed : float, optional
+        Initial sun speed (rad/s), default the gear set's operating point.
+    input_torque : float, optional
+        Initial sun torque (N*m), default the gear set's operating point.
+    mesh_phase : float
+        Initial mesh phase phi (mesh cycles); the carrier angle is 2*pi*phi/Zr.
+
+    Raises
+    ------
+    ConfigError
+        If the gear set can translate freely (no support against a rigid
+        translation), which the model does not support.
+    InputError
+        If ``start`` or an initial input is invalid.
+    """
+
+    def __init__(
+        self,
+        gearset: GearSet,
+        *,
+        start: str = "periodic",
+        input_speed: float | None = None,
+        input_torque: float | None = None,
+        mesh_phase: float = 0.0,
+    ):
+        if start not in START_STATES:
+            raise InputError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
+        self.gearset = gearset
+        self.model = StructuralModel.from_gearset(gearset)
+        self.schedule = MeshSchedule.from_gearset(gearset)
+        self._reduce()
+        self._cache: OrderedDict[float, _SpeedDynamics] = OrderedDict()
+        speed = gearset.operation.input_speed if input_speed is None else input_speed
+        torque = gearset.operation.input_torque if input_torque is None else input_torque
+        _check_inputs(speed, torque)
+        _check_finite("mesh_phase", mesh_phase)
+        # Phase and time are sums of many small steps: compensated summation keeps
+        # a step-by-step run on the same switching instants as one long call.
+        self._time_sum = (0.0, 0.0)
+        self._phase_sum = (float(mesh_phase), 0.0)
+        self._set_dynamics(float(speed), float(torque))
+        self._locate_segment()
+        if start == "periodic":
+            self._z = self._periodic_state(self.phase)
+        elif start == "static":
+            nr = self.state_size // 2
+            x = np.zeros(self.state_size)
+            x[:nr] = np.linalg.solve(self._reduce_matrix(self.model.mean_stiffness), self._load) * self._torque
+            self.set_physical_state(x)
+        else:
+            self.set_physical_state(np.zeros(self.state_size))
+
+    # ----- set-up -----------------------------------------------------------------
+    def _reduce_matrix(self, matrix: np.ndarray) -> np.ndarray:
+        return self._basis.T @ matrix @ self._basis
+
+    def _reduce(self) -> None:
+        model = self.model
+        w2, modes = scipy.linalg.eigh(model.mean_stiffness, model.mass)
+        rigid = modes[:, w2 < _RIGID_FRACTION * w2.max()]
+        if rigid.shape[1]:
+            central_xy = [StructuralModel.index(b, c) for b in CENTRAL_BODIES for c in (0, 1)]
+            if np.abs(rigid[central_xy]).max() > 1e-6 * np.abs(rigid).max():
+                raise ConfigError(
+                    ["the gear set can translate freely: give the ring, sun or carrier a bearing_stiffness > 0"]
+                )
+            basis = _constraint_basis(rigid.T @ model.mass)
+        else:
+            basis = np.eye(model.dof)
+        self._basis = basis
+        self.rigid_modes = rigid.shape[1]
+        self._mass = self._reduce_matrix(model.mass)
+        self._mass_inv = np.linalg.inv(self._mass)
+        self._gyro = self._reduce_matrix(model.gyroscopic)
+        self._damping = self._reduce_matrix(model.damping)
+        self._centripetal = self._reduce_matrix(model.centripetal)
+        self._bearing = self._reduce_matrix(model.bearing_stiffness)
+        self._load = basis.T @ model.load_per_torque
+        self._sun_vectors = model.sun_mesh_vectors @ basis
+        self._ring_vectors = model.ring_mesh_vectors @ basis
+        ring = [StructuralModel.index("ring", k) for k in (0, 1)]
+        self._ring_xy = basis[ring]
+        self.state_size = 2 * basis.shape[1]
+        # Velocities scaled by a typical natural frequency (rad/s) for eigensolves.
+        omega = np.sqrt(np.abs(scipy.linalg.eigvalsh(self._reduce_matrix(model.mean_stiffness), self._mass)))
+        self._state_scale = np.concatenate([np.ones(basis.shape[1]), np.full(basis.shape[1], 1 / np.median(omega))])
+        self.output_count = 2 + 3 * model.planets
+        self.output_names = output_names(model.planets)
+
+    def _state_matrix(self, mesh_stiffness: np.ndarray, carrier_speed: float, damping: np.ndarray):
+        n = self.model.planets
+        ks, kr = mesh_stiffness[:n], mesh_stiffness[n:]
+        stiffness = (
+            self._bearing
+            + (self._sun_vectors.T * ks) @ self._sun_vectors
+            + (self._ring_vectors.T * kr) @ self._ring_vectors
+            - carrier_speed**2 * self._centripetal
+        )
+        nr = stiffness.shape[0]
+        A = np.zeros((2 * nr, 2 * nr))
+        A[:nr, nr:] = np.eye(nr)
+        A[nr:, :nr] = -self._mass_inv @ stiffness
+        A[nr:, nr:] = -self._mass_inv @ damping
+        return A, stiffness
+
+    def _output_map(self, mesh_stiffness: np.ndarray, A: np.ndarray):
+        """Outputs y = H x + h*torque for one segment's state matrix ``A``."""
+        n = self.model.planets
+        nr = self.state_size // 2
+        H = np.zeros((self.output_count, self.state_size))
+        h = np.zeros(self.output_count)
+        H[0:2] = self._ring_xy @ A[nr:]
+        h[0:2] = self._ring_xy @ (self._mass_inv @ self._load)
+        H[2 : 2 + n, :nr] = self._sun_vectors * mesh_stiffness[:n, None]
+        H[2 + n : 2 + 2 * n, :nr] = self._ring_vectors * mesh_stiffness[n:, None]
+        ring = StructuralModel.index("ring", 0)
+        ring_mass = self.model.mass[ring, ring]
+        H[2 + 2 * n :] = H[2 + n : 2 + 2 * n] / ring_mass
+        h[2 + 2 * n :] = -self.model.static_mesh_force_per_torque / ring_mass
+        return H, h
+
+    def dynamics(self, input_speed: float) -> _SpeedDynamics:
+        """Modal data at sun speed ``input_speed`` (rad/s), cached."""
+        dyn = self._cache.get(input_speed)
+        if dyn is None:
+            dyn = _SpeedDynamics(self, input_speed)
+            self._cache[input_speed] = dyn
+            if len(self._cache) > _CACHE_SIZE:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(input_speed)
+        return dyn
+
+    def _set_dynamics(self, speed: float, torque: float) -> None:
+        self._dyn = self.dynamics(speed)
+        self._speed, self._torque = speed, torque
+
+    def _locate_segment(self) -> None:
+        """Set the segment (index, cycle) that contains the current phase."""
+        k, start = self.schedule.segment_of(self.phase)
+        self._segment = int(k)
+        self._cycle = int(round(float(start) - self.schedule.boundaries[k]))
+
+    def _segment_start(self, cycle: int, k: int) -> float:
+        """Global mesh phase at which segment ``k`` of mesh cycle ``cycle`` starts."""
+        return cycle + float(self.schedule.boundaries[k])
+
+    def _periodic_state(self, phase: float) -> np.ndarray:
+        dyn = self._dyn
+        if dyn.mesh_frequency == 0:
+            return np.zeros(self.state_size, complex)
+        z0 = dyn.periodic_start(self._torque)
+        k = self._segment
+        z = dyn.from_cycle_start[k] @ z0 + dyn.from_cycle_start_offset[k] * self._torque
+        elapsed = (phase - self._segment_start(self._cycle, k)) / dyn.mesh_frequency
+        return np.exp(dyn.lam[k] * elapsed) * z
+
+    # ----- state ------------------------------------------------------------------
+    @property
+    def input_speed(self) -> float:
+        """Sun speed held over the last call (rad/s)."""
+        return self._speed
+
+    @property
+    def input_torque(self) -> float:
+        """Sun torque held over the last call (N*m)."""
+        return self._torque
+
+    @property
+    def phase(self) -> float:
+        """Mesh phase phi (mesh cycles)."""
+        return self._phase_sum[0] + self._phase_sum[1]
+
+    @property
+    def time(self) -> float:
+        """Time since the engine was created (s)."""
+        return self._time_sum[0] + self._time_sum[1]
+
+    @property
+    def carrier_angle(self) -> float:
+        """Carrier angle in the fixed frame, unwrapped (rad)."""
+        return 2 * math.pi * self.phase / self.gearset.geometry.ring_teeth
+
+    def physical_state(self) -> np.ndarray:
+        """State [r, r'] in reduced coordinates (m, m/s), real."""
+        k = self._segment
+        return (self._dyn.V[k] @ self._z).real + self._dyn.xeq[k] * self._torque
+
+    def set_physical_state(self, x: np.ndarray) -> None:
+        """Replace the state [r, r'] (m, m/s) at the current phase and inputs."""
+        k = self._segment
+        self._z = self._dyn.Vinv[k] @ (np.asarray(x, float) - self._dyn.xeq[k] * self._torque)
+
+    def displacements(self) -> np.ndarray:
+        """Generalized displacements q of all 3*(N+3) coordinates (m)."""
+        return self._basis @ self.physical_state()[: self.state_size // 2]
+
+    # ----- stepping ---------------------------------------------------------------
+    def _change_inputs(self, speed: float, torque: float) -> None:
+        if speed == self._speed and torque == self._torque:
+            return
+        if speed == self._speed:
+            k = self._segment
+            self._z = self._z + self._dyn.Vinv[k] @ self._dyn.xeq[k] * (self._torque - torque)
+            self._torque = torque
+            return
+        x = self.physical_state()
+        self._set_dynamics(speed, torque)
+        self.set_physical_state(x)
+
+    def _events(self, duration: float):
+        """States at the start of the span and at every switching instant in it.
+
+        Returns event times (s, relative to the span start), their segment
+        indices, their mesh cycles and their modal states (rows).
+        """
+        dyn, sched, torque = self._dyn, self.schedule, self._torque
+        f = dyn.mesh_frequency
+        k, c, z = self._segment, self._cycle, self._z
+        phase0 = self.phase
+        times, segs, cycs, states = [0.0], [k], [c], [z]
+        if f == 0:
+            return np.array(times), np.array(segs), np.array(cycs), np.array(states)
+        end_phase = phase0 + f * duration
+        S = sched.segments
+        elapsed = (phase0 - self._segment_start(c, k)) / f
+        # Serial part: up to the next start of segment 0 (at most S switches).
+        while True:
+            k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
+            start_next = self._segment_start(c_next, k_next)
+            if start_next > end_phase:
+                break
+            z = dyn.trans[k] @ (np.exp(dyn.lam[k] * (dyn.durations[k] - elapsed)) * z)
+            z = z + dyn.trans_offset[k] * torque
+            k, c, elapsed = k_next, c_next, 0.0
+            times.append((start_next - phase0) / f)
+            segs.append(k)
+            cycs.append(c)
+            states.append(z)
+            if k == 0:
+                break
+        times, segs, cycs, states = np.array(times), np.array(segs), np.array(cycs), np.array(states)
+        if k == 0:
+            # Whole cycles: recurrence over cycle starts, then every segment start by one product.
+            cycles = int(math.floor(end_phase - self._segment_start(c, 0))) + 1
+            if cycles > 1:
+                starts = np.empty((cycles, z.size), complex)
+                starts[0] = z
+                for i in range(1, cycles):
+                    starts[i] = dyn.cycle_map @ starts[i - 1] + dyn.cycle_offset * torque
+                cyc_states = np.einsum("kij,cj->cki", dyn.from_cycle_start, starts)
+                cyc_states += dyn.from_cycle_start_offset[None] * torque
+                cycle_index = c + np.arange(cycles)
+                cyc_phase = cycle_index[:, None] + sched.boundaries[None, :]
+                keep = (cyc_phase <= end_phase).ravel()
+                keep[0] = False  # the first cycle start is already an event
+                times = np.concatenate([times, ((cyc_phase - phase0) / f).ravel()[keep]])
+                segs = np.concatenate([segs, np.tile(np.arange(S), cycles)[keep]])
+                cycs = np.concatenate([cycs, np.repeat(cycle_index, S)[keep]])
+                states = np.concatenate([states, cyc_states.reshape(-1, z.size)[keep]])
+        return times, segs, cycs, states
+
+    def _locate(self, times, event_times):
+        index = np.searchsorted(event_times, times, side="right") - 1
+        return np.maximum(index, 0)
+
+    def advance(
+        self,
+        duration: float,
+        input_speed: float | None = None,
+        input_torque: float | None = None,
+        *,
+        sample_times=None,
+        mean_edges=None,
+    ) -> Samples | None:
+        """Advance by ``duration`` (s) with the inputs held, and sample the outputs.
+
+        Parameters
+        ----------
+        duration : float
+            Step (s), >= 0.
+        input_speed : float, optional
+            Sun speed over the step (rad/s), >= 0; default: unchanged.
+        input_torque : float, optional
+            Sun torque over the step (N*m); default: unchanged.
+        sample_times : array_like, optional
+            Instants, relative to the start of the step, in [0, duration] and
+            non-decreasing, at which to return point values (s).
+        mean_edges : array_like, optional
+            Alternatively, increasing interval edges in [0, duration] (s):
+            returns the exact mean of each output over each interval.
+
+        Returns
+        -------
+        Samples or None
+            None when neither ``sample_times`` nor ``mean_edges`` is given.
+
+        Raises
+        ------
+        InputError
+            For a negative or non-finite step, invalid inputs or sample times.
+        """
+        _check_finite("duration", duration)
+        if duration < 0:
+            raise InputError(f"duration must be >= 0 s, got {duration!r}")
+        speed = self._speed if input_speed is None else float(input_speed)
+        torque = self._torque if input_torque is None else float(input_torque)
+        _check_inputs(speed, torque)
+        if sample_times is not None and mean_edges is not None:
+            raise InputError("give either sample_times or mean_edges, not both")
+        self._change_inputs(speed, torque)
+        event_times, event_segs, event_cycles, event_states = self._events(duration)
+        result = None
+        if sample_times is not None:
+            t = _check_times("sample_times", sample_times, duration, strict=False)
+            values = self._point_values(t, event_times, event_segs, event_states)
+            result = Samples(self.time + t, self._angles(t), values)
+        elif mean_edges is not None:
+            edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+            centres = (edges[1:] + edges[:-1]) / 2
+            values = self._mean_values(edges, event_times, event_segs, event_states)
+            result = Samples(self.time + centres, self._angles(centres), values)
+        # New state at the end of the step.
+        k = int(event_segs[-1])
+        self._z = np.exp(self._dyn.lam[k] * (duration - event_times[-1])) * event_states[-1]
+        self._segment, self._cycle = k, int(event_cycles[-1])
+        self._phase_sum = _compensated_add(self._phase_sum, self._dyn.mesh_frequency * duration)
+        self._time_sum = _compensated_add(self._time_sum, duration)
+        return result
+
+    def _angles(self, t: np.ndarray) -> np.ndarray:
+        phase = self.phase + self._dyn.mesh_frequency * t
+        return 2 * math.pi * phase / self.gearset.geometry.ring_teeth
+
+    def _point_values(self, t, event_times, event_segs, event_states) -> np.ndarray:
+        dyn = self._dyn
+        e = self._locate(t, event_times)
+        out = np.empty((t.size, self.output_count))
+        for k in np.unique(event_segs[e]):
+            rows = np.nonzero(event_segs[e] == k)[0]
+            ev = e[rows]
+            z = event_states[ev] * np.exp(np.outer(t[rows] - event_times[ev], dyn.lam[k]))
+            out[rows] = (z @ dyn.out_modal[k].T).real + dyn.out_eq[k] * self._torque
+        return out
+
+    def _mean_values(self, edges, event_times, event_segs, event_states) -> np.ndarray:
+        dyn = self._dyn
+        inner = event_times[(event_times > edges[0]) & (event_times < edges[-1])]
+        cuts = np.union1d(edges, inner)
+        starts, widths = cuts[:-1], np.diff(cuts)
+        e = self._locate(starts, event_times)
+        integral = np.empty((starts.size, self.output_count))
+        for k in np.unique(event_segs[e]):
+            rows = np.nonzero(event_segs[e] == k)[0]
+            ev = e[rows]
+            lam = dyn.lam[k]
+            grow = np.exp(np.outer(starts[rows] - event_times[ev], lam))
+            z = event_states[ev] * grow * (np.expm1(np.outer(widths[rows], lam)) / lam)
+            integral[rows] = (z @ dyn.out_modal[k].T).real + np.outer(widths[rows], dyn.out_eq[k] * self._torque)
+        first = np.searchsorted(cuts, edges[:-1])
+        return np.add.reduceat(integral, first, axis=0) / np.diff(edges)[:, None]
+
+    def step(self, duration: float, input_speed: float, input_torque: float) -> np.ndarray:
+        """Advance by ``duration`` (s) and return the outputs at its end.
+
+        The fast path for co-simulation: the same result as
+        ``advance(duration, ..., sample_times=[duration]).values[0]``.
+        """
+        samples = self.advance(duration, input_speed, input_torque, sample_times=np.array([duration]))
+        return samples.values[0]
+
+
+def _compensated_add(pair: tuple[float, float], increment: float) -> tuple[float, float]:
+    """Neumaier summation step on (sum, error); the value is sum + error."""
+    total, error = pair
+    new = total + increment
+    if abs(total) >= abs(increment):
+        error += (total - new) + increment
+    else:
+        error += (increment - new) + total
+    return new, error
+
+
+def _constraint_basis(constraint: np.ndarray) -> np.ndarray:
+    """Basis P of {q : constraint @ q = 0} that keeps most coordinates as they are.
+
+    One coordinate per constraint row (chosen by pivoted QR) is expressed in
+    the others; every other coordinate maps to itself.  A dense orthonormal
+    basis would mix the ring's 1e15 N/m torsional stiffness into every
+    coordinate and ruin the ring acceleration by cancellation.
+    """
+    rows, n = constraint.shape
+    _, _, pivots = scipy.linalg.qr(constraint, pivoting=True, mode="economic")
+    eliminated = np.sort(pivots[:rows])
+    kept = np.setdiff1d(np.arange(n), eliminated)
+    basis = np.zeros((n, kept.size))
+    basis[kept, np.arange(kept.size)] = 1.0
+    basis[eliminated] = -np.linalg.solve(constraint[:, eliminated], constraint[:, kept])
+    return basis
+
+
+def _check_finite(name: str, value) -> None:
+    if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+
+
+def _check_inputs(speed, torque) -> None:
+    _check_finite("input_speed", speed)
+    _check_finite("input_torque", torque)
+    if speed < 0:
+        raise InputError(
+            f"input_speed must be >= 0 rad/s (the mesh phasing assumes forward rotation), got {speed!r}"
+        )
+
+
+def _check_times(name: str, times, duration: float, *, strict: bool) -> np.ndarray:
+    t = np.asarray(times, dtype=float).ravel()
+    if t.size == 0 or (strict and t.size < 2):
+        raise InputError(f"{name} must hold at least {2 if strict else 1} value(s)")
+    if not np.all(np.isfinite(t)):
+        raise InputError(f"{name} must be finite")
+    if t[0] < 0 or t[-1] > duration * (1 + 1e-12):
+        raise InputError(f"{name} must lie in [0, duration] = [0, {duration!r}] s")
+    steps = np.diff(t)
+    if np.any(steps <= 0 if strict else steps < 0):
+        raise InputError(f"{name} must be {'increasing' if strict else 'non-decreasing'}")
+    return np.minimum(t, duration)

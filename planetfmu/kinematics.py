@@ -1,0 +1,58 @@
+"""Kinematics of a planetary gear set with a fixed ring and the sun as input."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .config import GearSet
+
+__all__ = ["Kinematics", "kinematics", "carrier_speed"]
+
+
+def carrier_speed(gearset: GearSet, input_speed: float) -> float:
+    """Carrier speed (rad/s) for a sun speed ``input_speed`` (rad/s), ring fixed."""
+    g = gearset.geometry
+    return input_speed * g.sun_teeth / (g.sun_teeth + g.ring_teeth)
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Characteristic frequencies (Hz) and the speed ratio (-).
+
+    Attributes
+    ----------
+    sun_frequency_hz : float
+        Sun rotation frequency f_s (Hz).
+    carrier_frequency_hz : float
+        Carrier rotation frequency f_c (Hz).
+    mesh_frequency_hz : float
+        Gear mesh frequency Zr*f_c = Zs*(f_s - f_c) (Hz).
+    planet_pass_frequency_hz : float
+        N*f_c (Hz).
+    ratio : float
+        Carrier speed over sun speed, Zs/(Zs+Zr) (-); the paper's r.
+    """
+
+    sun_frequency_hz: float
+    carrier_frequency_hz: float
+    mesh_frequency_hz: float
+    planet_pass_frequency_hz: float
+    ratio: float
+
+
+def kinematics(gearset: GearSet, input_speed: float | None = None) -> Kinematics:
+    """Kinematics at ``input_speed`` (rad/s; default: the gear set's operating point)."""
+    if input_speed is None:
+        input_speed = gearset.operation.input_speed
+    g = gearset.geometry
+    ratio = g.sun_teeth / (g.sun_teeth + g.ring_teeth)
+    f_sun = input_speed / (2 * math.pi)
+    f_carrier = ratio * f_sun
+    return Kinematics(
+        sun_frequency_hz=f_sun,
+        carrier_frequency_hz=f_carrier,
+        mesh_frequency_hz=g.ring_teeth * f_carrier,
+        planet_pass_frequency_hz=g.planets * f_carrier,
+        ratio=ratio,
+    )
