@@ -112,6 +112,17 @@ class _SpeedDynamics:
             out_eq[k] = H @ xeq[k] + h
         self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
         self.out_modal, self.out_eq = out_modal, out_eq
+        # The state is real, so its modal coordinates come in conjugate pairs:
+        # outputs need one mode of each pair, counted twice, and the real modes.
+        self.half_modes, self.half_lam, self.half_out = [], [], []
+        for k in range(S):
+            imag = lam[k].imag
+            keep = np.nonzero(imag >= 0)[0]
+            if np.count_nonzero(imag > 0) != np.count_nonzero(imag < 0):
+                raise RuntimeError("eigenvalues of a real state matrix must pair up")
+            self.half_modes.append(keep)
+            self.half_lam.append(lam[k][keep])
+            self.half_out.append(np.ascontiguousarray((out_modal[k][:, keep] * np.where(imag[keep] > 0, 2.0, 1.0)).T))
         nxt = np.roll(np.arange(S), -1)
         # z in segment k+1 coordinates = trans[k] @ z_k + trans_offset[k]*torque
         self.trans = np.einsum("kij,kjl->kil", Vinv[nxt], V)
@@ -485,12 +496,14 @@ class Engine:
     def _point_values(self, t, event_times, event_segs, event_states) -> np.ndarray:
         dyn = self._dyn
         e = self._locate(t, event_times)
+        seg = event_segs[e]
         out = np.empty((t.size, self.output_count))
-        for k in np.unique(event_segs[e]):
-            rows = np.nonzero(event_segs[e] == k)[0]
+        for k in np.unique(seg):
+            rows = np.nonzero(seg == k)[0]
             ev = e[rows]
-            z = event_states[ev] * np.exp(np.outer(t[rows] - event_times[ev], dyn.lam[k]))
-            out[rows] = (z @ dyn.out_modal[k].T).real + dyn.out_eq[k] * self._torque
+            lam = dyn.half_lam[k]
+            z = event_states[ev][:, dyn.half_modes[k]] * np.exp((t[rows] - event_times[ev])[:, None] * lam)
+            out[rows] = (z @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
         return out
 
     def _mean_values(self, edges, event_times, event_segs, event_states) -> np.ndarray:
@@ -499,14 +512,23 @@ class Engine:
         cuts = np.union1d(edges, inner)
         starts, widths = cuts[:-1], np.diff(cuts)
         e = self._locate(starts, event_times)
+        seg = event_segs[e]
         integral = np.empty((starts.size, self.output_count))
-        for k in np.unique(event_segs[e]):
-            rows = np.nonzero(event_segs[e] == k)[0]
+        for k in np.unique(seg):
+            rows = np.nonzero(seg == k)[0]
             ev = e[rows]
-            lam = dyn.lam[k]
-            grow = np.exp(np.outer(starts[rows] - event_times[ev], lam))
-            z = event_states[ev] * grow * (np.expm1(np.outer(widths[rows], lam)) / lam)
-            integral[rows] = (z @ dyn.out_modal[k].T).real + np.outer(widths[rows], dyn.out_eq[k] * self._torque)
+            lam = dyn.half_lam[k]
+            a = starts[rows] - event_times[ev]
+            grow_a = np.exp(a[:, None] * lam)
+            # A piece ends where the next one of the same event starts: reuse its
+            # exponential, and compute the rest (one per event) directly.
+            grow_b = np.empty_like(grow_a)
+            same = ev[1:] == ev[:-1]
+            grow_b[:-1][same] = grow_a[1:][same]
+            last = np.nonzero(np.append(~same, True))[0]
+            grow_b[last] = np.exp((a[last] + widths[rows][last])[:, None] * lam)
+            z = event_states[ev][:, dyn.half_modes[k]] * ((grow_b - grow_a) / lam)
+            integral[rows] = (z @ dyn.half_out[k]).real + widths[rows][:, None] * (dyn.out_eq[k] * self._torque)
         first = np.searchsorted(cuts, edges[:-1])
         return np.add.reduceat(integral, first, axis=0) / np.diff(edges)[:, None]
 

@@ -1,0 +1,303 @@
+"""Library-level runs: engine, acquisition and transducer into sampled records.
+
+:func:`iter_simulation` yields the record in chunks (memory bounded by the
+chunk, for long runs written straight to CSV); :func:`simulate` joins them.
+
+Sampling: output instants are t_k = k/fs, k = 0..K-1 (computed as k/fs, never
+by repeated addition).  Inputs are sampled at t_k and held over [t_k, t_k+1/fs)
+(see :mod:`planetfmu.inputs`).  With ``antialias`` (default) every engine
+channel goes through :mod:`planetfmu.acquisition`; otherwise it is point
+sampled at t_k, as the value at the end of the step [t_{k-1}, t_k].  The
+carrier angle is exact at t_k, and the transducer model
+(:mod:`planetfmu.sensor`) combines the sampled channels at t_k.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from .acquisition import AntiAliasFilter, Decimator
+from .config import GearSet
+from .engine import START_STATES, Engine
+from .errors import InputError
+from .inputs import InputSchedule, check_positive
+from .kinematics import carrier_speed, kinematics
+from .sensor import COUPLINGS, coupled_vibrations, modulation_functions, sensor_signal
+
+__all__ = ["Record", "simulate", "iter_simulation", "record_length", "DEFAULT_REVOLUTIONS", "DEFAULT_SAMPLE_RATE"]
+
+DEFAULT_REVOLUTIONS = 16.0
+DEFAULT_SAMPLE_RATE = 50e3  # Hz, the paper's
+_CHUNK_SAMPLES = 8192
+
+
+@dataclass(frozen=True, eq=False)
+class Record:
+    """Sampled outputs of a run (or of one chunk of it).
+
+    Attributes
+    ----------
+    time : ndarray (K,)
+        Sample instants (s).
+    signal : ndarray (K,)
+        Transducer acceleration, eq. (3) scaled by (R_r - R_c) (m/s^2).
+    ring_acc_x, ring_acc_y : ndarray (K,)
+        Ring acceleration in the carrier frame (m/s^2).
+    carrier_angle : ndarray (K,)
+        Carrier angle in the fixed frame, unwrapped (rad).
+    v : ndarray (K, N)
+        Each planet's contribution v_i (m/s^2).
+    mf : ndarray (K, N)
+        Modulation function of each planet (1/m).
+    sun_mesh_force, ring_mesh_force : ndarray (K, N)
+        Mesh forces of each planet (N).
+    input_speed, input_torque : ndarray (K,)
+        Sun speed (rad/s) and torque (N*m) held from each sample on.
+    """
+
+    time: np.ndarray
+    signal: np.ndarray
+    ring_acc_x: np.ndarray
+    ring_acc_y: np.ndarray
+    carrier_angle: np.ndarray
+    v: np.ndarray
+    mf: np.ndarray
+    sun_mesh_force: np.ndarray
+    ring_mesh_force: np.ndarray
+    input_speed: np.ndarray
+    input_torque: np.ndarray
+
+    @property
+    def planets(self) -> int:
+        return self.v.shape[1]
+
+    @property
+    def sample_rate(self) -> float:
+        """Sample rate (Hz), from the first two instants."""
+        return 1.0 / (self.time[1] - self.time[0])
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The CSV columns: time, signal, ring_acc_x, ring_acc_y, carrier_angle, v_1..v_N, mf_1..mf_N."""
+        out = {
+            "time": self.time,
+            "signal": self.signal,
+            "ring_acc_x": self.ring_acc_x,
+            "ring_acc_y": self.ring_acc_y,
+            "carrier_angle": self.carrier_angle,
+        }
+        out.update({f"v_{i + 1}": self.v[:, i] for i in range(self.planets)})
+        out.update({f"mf_{i + 1}": self.mf[:, i] for i in range(self.planets)})
+        return out
+
+    @classmethod
+    def concatenate(cls, parts: list["Record"]) -> "Record":
+        names = [f for f in cls.__dataclass_fields__]
+        return cls(**{name: np.concatenate([getattr(p, name) for p in parts]) for name in names})
+
+
+def record_length(
+    gearset: GearSet,
+    *,
+    duration: float | None = None,
+    revolutions: float | None = None,
+    sample_rate: float = DEFAULT_SAMPLE_RATE,
+    inputs: InputSchedule | None = None,
+) -> int:
+    """Number of samples K of a run (-).
+
+    ``revolutions`` counts carrier revolutions at the initial speed; the
+    default is 16 revolutions.  Giving both ``duration`` (s) and
+    ``revolutions`` is an error.
+    """
+    sample_rate = check_positive("sample_rate", sample_rate)
+    if duration is not None and revolutions is not None:
+        raise InputError("give either duration or revolutions, not both")
+    if duration is None:
+        revolutions = DEFAULT_REVOLUTIONS if revolutions is None else check_positive("revolutions", revolutions)
+        speed = gearset.operation.input_speed if inputs is None else float(inputs.at(0.0)[0][()])
+        f_carrier = kinematics(gearset, speed).carrier_frequency_hz
+        if f_carrier <= 0:
+            raise InputError("revolutions need a non-zero initial input_speed; give a duration instead")
+        duration = revolutions / f_carrier
+    else:
+        duration = check_positive("duration", duration)
+    return max(int(round(duration * sample_rate)), 2)
+
+
+def simulate(gearset: GearSet, **options) -> Record:
+    """Run the gear set and return the whole record.
+
+    Takes the keyword arguments of :func:`iter_simulation`.
+    """
+    return Record.concatenate(list(iter_simulation(gearset, **options)))
+
+
+def iter_simulation(
+    gearset: GearSet,
+    *,
+    duration: float | None = None,
+    revolutions: float | None = None,
+    sample_rate: float = DEFAULT_SAMPLE_RATE,
+    coupling: str = "paper",
+    antialias: bool = True,
+    inputs: InputSchedule | None = None,
+    start: str = "periodic",
+    chunk_samples: int = _CHUNK_SAMPLES,
+    progress: bool = False,
+) -> Iterator[Record]:
+    """Run the gear set and yield its record in chunks of ``chunk_samples``.
+
+    Parameters
+    ----------
+    gearset : GearSet
+        Gear set, operating point and transducer.
+    duration : float, optional
+        Record length (s); or
+    revolutions : float, optional
+        Record length in carrier revolutions at the initial speed (default 16).
+    sample_rate : float
+        Output sample rate fs (Hz), default 50 kHz.
+    coupling : {"paper", "per-planet"}
+        What eq. (3) modulates (see :mod:`planetfmu.sensor`).
+    antialias : bool
+        Anti-aliased acquisition (default) or plain point samples.
+    inputs : InputSchedule, optional
+        Time-varying speed and torque; default the gear set's operating point.
+    start : {"periodic", "static", "rest"}
+        Initial state of the engine (see :class:`Engine`).
+    chunk_samples : int
+        Samples per yielded chunk.
+    progress : bool
+        Show a progress bar (tqdm) if the run takes more than two seconds.
+
+    Raises
+    ------
+    InputError
+        For invalid options; ConfigError never (the gear set is valid).
+    """
+    problems = []
+    if coupling not in COUPLINGS:
+        problems.append(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
+    if start not in START_STATES:
+        problems.append(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
+    if not isinstance(chunk_samples, int) or chunk_samples < 1:
+        problems.append(f"chunk_samples must be a positive integer, got {chunk_samples!r}")
+    if problems:
+        raise InputError("; ".join(problems))
+    inputs = inputs or InputSchedule.from_gearset(gearset)
+    total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
+    sample_rate = float(sample_rate)
+    runner = _Run(gearset, inputs, sample_rate, antialias, start, total)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="sample", unit_scale=True, delay=2.0, desc="simulate", leave=False)
+    try:
+        for first in range(0, total, chunk_samples):
+            count = min(chunk_samples, total - first)
+            angles, values, speed, torque = runner.chunk(first, count)
+            yield _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque)
+            if bar is not None:
+                bar.update(count)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque) -> Record:
+    n = gearset.geometry.planets
+    time = (first + np.arange(count)) / sample_rate
+    acc_x, acc_y = values[:, 0], values[:, 1]
+    sun_force = values[:, 2 : 2 + n]
+    ring_force = values[:, 2 + n : 2 + 2 * n]
+    v = values[:, 2 + 2 * n :]
+    mf = modulation_functions(angles, n, gearset.sensor)
+    signal = sensor_signal(mf, coupled_vibrations(coupling, acc_y, v), gearset.sensor)
+    return Record(time, signal, acc_x, acc_y, angles, v, mf, sun_force, ring_force, speed, torque)
+
+
+class _Run:
+    """Drives one engine through output steps, with or without acquisition."""
+
+    def __init__(self, gearset: GearSet, inputs: InputSchedule, sample_rate: float, antialias: bool, start: str, total: int):
+        self.gearset = gearset
+        self.total = total
+        self.inputs = inputs
+        self.fs = sample_rate
+        self.filter = AntiAliasFilter(sample_rate) if antialias else None
+        speed0, torque0 = (float(v[()]) for v in inputs.at(0.0))
+        # Steps before t = 0 (the acquisition's pre-roll) hold the first inputs
+        # and the engine starts settled there, with the carrier angle 0 at t = 0.
+        self.pre = self.filter.delay_samples if self.filter else 0
+        f_mesh = kinematics(gearset, speed0).mesh_frequency_hz
+        self.engine = Engine(
+            gearset, start=start, input_speed=speed0, input_torque=torque0, mesh_phase=-f_mesh * self.pre / sample_rate
+        )
+        self.next_step = -self.pre  # first output step not yet integrated
+        self.decimator = Decimator(self.filter, self.engine.output_count) if self.filter else None
+        self.pending_angles: list[np.ndarray] = []
+        self.initial_done = False
+
+    def _step_inputs(self, steps: np.ndarray):
+        # Pre- and post-roll steps hold the first and last sampled inputs.
+        return self.inputs.at(np.clip(steps, 0, self.total - 1) / self.fs)
+
+    def _runs(self, steps: np.ndarray):
+        """Split consecutive output steps into runs of equal inputs."""
+        speed, torque = self._step_inputs(steps)
+        change = np.nonzero((np.diff(speed) != 0) | (np.diff(torque) != 0))[0] + 1
+        bounds = np.concatenate([[0], change, [steps.size]])
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            yield steps[a], b - a, float(speed[a]), float(torque[a])
+
+    def chunk(self, first: int, count: int):
+        """Angles, channel values and inputs of output samples first..first+count-1."""
+        k = first + np.arange(count)
+        speed, torque = self._step_inputs(k)
+        if self.filter is None:
+            return (*self._point_chunk(first, count), speed, torque)
+        L = self.filter.oversampling
+        # Integrate every step whose internal intervals the outputs need.
+        # Output k's filter spans internal intervals of steps k-D .. k+D-1.
+        last_step = first + count + self.pre - 1
+        steps = np.arange(self.next_step, last_step)
+        blocks, angles = [], []
+        for step0, n_steps, s, q in self._runs(steps):
+            edges = np.arange(n_steps * L + 1) / (L * self.fs)
+            start_angle = self.engine.carrier_angle
+            samples = self.engine.advance(n_steps / self.fs, s, q, mean_edges=edges)
+            blocks.append(samples.values)
+            step_offsets = np.arange(n_steps) / self.fs
+            angles.append(start_angle + carrier_speed(self.gearset, s) * step_offsets)
+        self.next_step = last_step
+        self.pending_angles.extend(angles)
+        values = self.decimator.push(np.concatenate(blocks)) if blocks else np.zeros((0, self.engine.output_count))
+        all_angles = np.concatenate(self.pending_angles)
+        # Step angles start at step -pre; output k's angle is that of step k.
+        out_angles = all_angles[self.pre : self.pre + count]
+        self.pending_angles = [all_angles[count:]]
+        if values.shape[0] != count:
+            raise RuntimeError(f"acquisition produced {values.shape[0]} samples for {count}")
+        return out_angles, values, speed, torque
+
+    def _point_chunk(self, first: int, count: int):
+        angles, values = [], []
+        if first == 0:
+            # t = 0: the initial state, before any step.
+            s0 = self.engine.advance(0.0, sample_times=np.array([0.0]))
+            angles.append(s0.carrier_angle)
+            values.append(s0.values)
+            first, count = 1, count - 1
+        # Sample k is the end of step k-1.
+        steps = np.arange(first - 1, first - 1 + count)
+        for step0, n_steps, s, q in self._runs(steps):
+            times = np.arange(1, n_steps + 1) / self.fs
+            samples = self.engine.advance(n_steps / self.fs, s, q, sample_times=times)
+            angles.append(samples.carrier_angle)
+            values.append(samples.values)
+        return np.concatenate(angles), np.concatenate(values)
