@@ -161,9 +161,8 @@ class Damping:
     -----
     Default (assumption, not in the paper): a = 0 and b = 5e-6 s, which gives
     a modal damping ratio b*omega/2 of 3 % at 2 kHz (the paper's second mesh
-    harmonic), 1 % near the lowest translational mode (about 650 Hz) and
-    about 10 % for the planet modes near 6-7 kHz, the range commonly assumed
-    for gear meshes (2-10 %).
+    harmonic), 0.8 % at the lowest elastic mode (500 Hz) and about 10 % near
+    6-7 kHz, the range commonly assumed for gear meshes (1-10 %).
     """
 
     mass_coefficient: float = 0.0

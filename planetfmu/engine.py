@@ -352,6 +352,11 @@ class Engine:
         k = self._segment
         self._z = self._dyn.Vinv[k] @ (np.asarray(x, float) - self._dyn.xeq[k] * self._torque)
 
+    @property
+    def basis(self) -> np.ndarray:
+        """Map P from reduced coordinates r to all coordinates q = P r (-)."""
+        return self._basis
+
     def displacements(self) -> np.ndarray:
         """Generalized displacements q of all 3*(N+3) coordinates (m)."""
         return self._basis @ self.physical_state()[: self.state_size // 2]
@@ -404,7 +409,7 @@ class Engine:
         if k == 0:
             # Whole cycles: recurrence over cycle starts, then every segment start by one product.
             cycles = int(math.floor(end_phase - self._segment_start(c, 0))) + 1
-            if cycles > 1:
+            if cycles > 1 or self._segment_start(c, 1 % S) <= end_phase:
                 starts = np.empty((cycles, z.size), complex)
                 starts[0] = z
                 for i in range(1, cycles):

@@ -1,0 +1,207 @@
+"""Command-line interface: ``planetfmu info|modes|simulate|sidebands|paper``.
+
+Bad input ends with exit status 2 and one readable line on stderr, never a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from .config import load_config
+from .csv_io import read_columns_csv, write_record_csv, write_rows_csv
+from .errors import ConfigError, InputError
+from .inputs import InputSchedule
+from .kinematics import carrier_speed, kinematics
+from .modes import natural_modes
+from .sensor import COUPLINGS
+from .simulation import DEFAULT_SAMPLE_RATE, iter_simulation, record_length
+from .spectrum import LINE_COLUMNS, amplitude_spectrum, lines_to_rows, sideband_lines
+
+__all__ = ["main", "main_exit"]
+
+_RPM = 2 * math.pi / 60
+
+
+class UsageError(Exception):
+    """A command-line usage problem (exit 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line instead of usage + message
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="planetfmu", description="Planetary gearbox vibration (Lin & Parker model, Graja et al. sensor model).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def config_option(p):
+        p.add_argument("--config", metavar="F", help="gear set TOML file (default: the paper's Table 1)")
+
+    p = sub.add_parser("info", help="kinematic frequencies and ratio")
+    config_option(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+    p = sub.add_parser("modes", help="natural frequencies at mean mesh stiffness")
+    config_option(p)
+    p.add_argument("--speed-rpm", type=float, default=0.0, metavar="X", help="sun (input) speed in rpm (default 0)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+    p = sub.add_parser("simulate", help="run the model and write a CSV record")
+    config_option(p)
+    length = p.add_mutually_exclusive_group()
+    length.add_argument("--revolutions", type=float, metavar="R", help="carrier revolutions (default 16)")
+    length.add_argument("--duration", type=float, metavar="S", help="record length in s")
+    p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE, metavar="HZ", help="sample rate in Hz (default 50000)")
+    p.add_argument("--coupling", choices=COUPLINGS, default="paper", help="what eq. (3) modulates (default paper)")
+    p.add_argument("--no-antialias", action="store_true", help="plain point samples instead of anti-aliased acquisition")
+    p.add_argument("--input-file", metavar="CSV", help="time,input_speed (rad/s),input_torque (N*m) held from each row on")
+    p.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV")
+
+    p = sub.add_parser("sidebands", help="line table k*f_mesh + m*f_c of a recorded signal")
+    p.add_argument("record", metavar="FILE.csv", help="CSV written by 'planetfmu simulate'")
+    config_option(p)
+    p.add_argument("--harmonics", default="1,2,3", metavar="K,K", help="mesh harmonics (default 1,2,3)")
+    p.add_argument("--orders", type=int, default=12, metavar="M", help="largest |m| (default 12)")
+    p.add_argument("--column", default="signal", help="column to analyse (default signal)")
+    p.add_argument("--out", metavar="TABLE.csv", help="also write the table as CSV")
+
+    p = sub.add_parser("paper", help="reproduce the paper's figures and Table 3")
+    config_option(p)
+    p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results)")
+    return parser
+
+
+def _info(args) -> None:
+    gearset = load_config(args.config)
+    kin = kinematics(gearset)
+    if args.json:
+        print(json.dumps(asdict(kin)))
+        return
+    print(f"sun frequency          {kin.sun_frequency_hz:10.4f} Hz")
+    print(f"carrier frequency      {kin.carrier_frequency_hz:10.4f} Hz")
+    print(f"mesh frequency         {kin.mesh_frequency_hz:10.4f} Hz")
+    print(f"planet-pass frequency  {kin.planet_pass_frequency_hz:10.4f} Hz")
+    print(f"ratio (carrier/sun)    {kin.ratio:10.5f}")
+
+
+def _modes(args) -> None:
+    gearset = load_config(args.config)
+    if not math.isfinite(args.speed_rpm) or args.speed_rpm < 0:
+        raise InputError(f"--speed-rpm must be a finite number >= 0, got {args.speed_rpm!r}")
+    modes = natural_modes(gearset, carrier_speed(gearset, args.speed_rpm * _RPM))
+    if args.json:
+        print(json.dumps({"modes": [asdict(m) for m in modes]}))
+        return
+    print(f"{'frequency (Hz)':>15}  {'type':<13} multiplicity")
+    for mode in modes:
+        print(f"{mode.frequency_hz:15.2f}  {mode.type:<13} {mode.multiplicity}")
+
+
+def _simulate(args) -> None:
+    gearset = load_config(args.config)
+    inputs = InputSchedule.from_csv(args.input_file, gearset) if args.input_file else None
+    options = dict(
+        duration=args.duration,
+        revolutions=args.revolutions,
+        sample_rate=args.sample_rate,
+        inputs=inputs,
+    )
+    total = record_length(gearset, **options)
+    out = Path(args.out)
+    if out.parent and not out.parent.exists():
+        raise InputError(f"--out: folder {str(out.parent)!r} does not exist")
+    chunks = iter_simulation(gearset, coupling=args.coupling, antialias=not args.no_antialias, progress=True, **options)
+    rows = write_record_csv(out, chunks)
+    print(f"wrote {rows} samples ({total / args.sample_rate:.4g} s) to {out}")
+
+
+def _parse_harmonics(text: str) -> list[int]:
+    try:
+        values = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise InputError(f"--harmonics must be comma-separated integers, got {text!r}") from None
+    if not values or any(v < 1 for v in values):
+        raise InputError(f"--harmonics must be integers >= 1, got {text!r}")
+    return values
+
+
+def _sidebands(args) -> None:
+    gearset = load_config(args.config)
+    harmonics = _parse_harmonics(args.harmonics)
+    columns = read_columns_csv(args.record, required=("time", "carrier_angle", args.column))
+    time, angle = columns["time"], columns["carrier_angle"]
+    if time.size < 3:
+        raise InputError(f"{args.record!r} holds too few samples")
+    sample_rate = (time.size - 1) / (time[-1] - time[0])
+    # Frequencies from the record itself (its mean carrier speed), so a file made
+    # at another speed than the config's is analysed correctly.
+    f_carrier = (angle[-1] - angle[0]) / (time[-1] - time[0]) / (2 * math.pi)
+    g = gearset.geometry
+    spectrum = amplitude_spectrum(columns[args.column], sample_rate, f_carrier)
+    lines = sideband_lines(
+        spectrum,
+        mesh_frequency=g.ring_teeth * f_carrier,
+        carrier_frequency=f_carrier,
+        ring_teeth=g.ring_teeth,
+        planets=g.planets,
+        harmonics=harmonics,
+        orders=args.orders,
+    )
+    print(f"f_c = {f_carrier:.4f} Hz, f_mesh = {g.ring_teeth * f_carrier:.3f} Hz, {spectrum.revolutions} revolutions")
+    print(f"{'frequency (Hz)':>15}  {'line':<20} {'amplitude':>12} {'level (dB)':>10}  paper  per-planet")
+    for line in lines:
+        level = f"{line.level_db:10.1f}" if np.isfinite(line.level_db) else f"{'-inf':>10}"
+        print(
+            f"{line.frequency_hz:15.2f}  {line.label:<20} {line.amplitude:12.5g} {level}  "
+            f"{'yes' if line.paper_rule else 'no':<5}  {'yes' if line.per_planet_rule else 'no'}"
+        )
+    if args.out:
+        write_rows_csv(args.out, lines_to_rows(lines), LINE_COLUMNS)
+
+
+def _paper(args) -> None:
+    from .paper import run_paper
+
+    gearset = load_config(args.config)
+    result = run_paper(args.out, gearset, progress=True)
+    print(f"wrote {len(result['figures'])} figures, {result['table']} and {result['report']}")
+
+
+_COMMANDS = {"info": _info, "modes": _modes, "simulate": _simulate, "sidebands": _sidebands, "paper": _paper}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0 ok, 2 bad input)."""
+    try:
+        args = _parser().parse_args(argv)
+        _COMMANDS[args.command](args)
+    except (UsageError, ConfigError, InputError) as error:
+        print(f"planetfmu: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("planetfmu: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # Output piped into e.g. `head`: stop quietly, like other CLI tools.
+        sys.stdout = open(os.devnull, "w")
+        return 0
+    return 0
+
+
+def main_exit() -> None:
+    """Console-script entry point."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    main_exit()

@@ -1,0 +1,231 @@
+"""Exact integration: independent reference, refinement, symmetry, balance, transients."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from planetfmu.config import GearSet, Mesh
+from planetfmu.engine import Engine
+from planetfmu.errors import InputError
+from planetfmu.kinematics import kinematics
+from reference_integrator import reference_outputs
+
+
+def rel_rms(a, b):
+    return float(np.sqrt(np.mean((np.asarray(a) - b) ** 2)) / np.sqrt(np.mean(np.asarray(b) ** 2)))
+
+
+def engine_initial(engine):
+    x = engine.physical_state()
+    nr = x.size // 2
+    return engine.basis @ x[:nr], engine.basis @ x[nr:]
+
+
+@pytest.fixture(scope="module")
+def reference_case(paper_gearset):
+    engine = Engine(paper_gearset)
+    q0, dq0 = engine_initial(engine)
+    phase0 = engine.phase
+    # 4 ms: 4 mesh cycles, 48 switching instants; samples off the switching grid.
+    times = np.arange(1, 201) * 2e-5 + 3.3e-7
+    samples = engine.advance(times[-1], sample_times=times)
+    channels = slice(0, 2 + 2 * paper_gearset.geometry.planets)
+    return engine, q0, dq0, phase0, times, samples.values[:, channels]
+
+
+def test_matches_independent_expm_reference(paper_gearset, reference_case):
+    engine, q0, dq0, phase0, times, values = reference_case
+    reference = reference_outputs(paper_gearset, q0, dq0, phase0, times, basis=engine.basis)
+    # Both are exact; what is left is roundoff amplified by the 1e15 N/m ring support.
+    for channel in range(values.shape[1]):
+        assert rel_rms(values[:, channel], reference[:, channel]) < 1e-8
+
+
+def test_rigid_body_constraint_is_a_small_approximation(paper_gearset, reference_case):
+    # The full model (with the free rigid rotation) differs only by the dropped
+    # gyroscopic/centripetal coupling into that rotation, relative order
+    # Omega^2*m_p/k (about 1e-5 here): allow 1e-3.
+    engine, q0, dq0, phase0, times, values = reference_case
+    full = reference_outputs(paper_gearset, q0, dq0, phase0, times)
+    assert rel_rms(values[:, 1], full[:, 1]) < 1e-3
+    assert rel_rms(values[:, 2:], full[:, 2:]) < 1e-3
+
+
+def test_refinement_50_vs_200_khz(paper_gearset):
+    # Issue 2 item 5: the same run point-sampled at 50 kHz and 200 kHz agrees at
+    # common instants to 1e-6 relative RMS.
+    duration = 0.02
+    coarse = Engine(paper_gearset).advance(duration, sample_times=np.arange(1, 1001) / 50e3)
+    fine = Engine(paper_gearset).advance(duration, sample_times=np.arange(1, 4001) / 200e3)
+    for channel in range(coarse.values.shape[1]):
+        assert rel_rms(coarse.values[:, channel], fine.values[3::4, channel]) < 1e-6
+
+
+def test_step_by_step_equals_one_call(paper_gearset):
+    h, n = 2e-5, 3000
+    op = paper_gearset.operation
+    bulk = Engine(paper_gearset).advance(n * h, sample_times=np.arange(1, n + 1) * h).values
+    stepper = Engine(paper_gearset)
+    steps = np.array([stepper.step(h, op.input_speed, op.input_torque) for _ in range(n)])
+    assert rel_rms(steps, bulk) < 1e-9
+    assert stepper.phase == pytest.approx(Engine(paper_gearset).dynamics(op.input_speed).mesh_frequency * n * h, rel=1e-14)
+
+
+def test_periodic_start_has_no_transient(paper_gearset):
+    kin = kinematics(paper_gearset)
+    period = 1 / kin.mesh_frequency_hz
+    t = np.linspace(0, period, 97, endpoint=False) + 1.1e-6
+    times = np.concatenate([t + c * period for c in (0, 1, 7, 30)])
+    values = Engine(paper_gearset).advance(times[-1], sample_times=times).values.reshape(4, t.size, -1)
+    for cycle in (1, 2, 3):
+        assert rel_rms(values[cycle], values[0]) < 1e-9
+
+
+def test_planet_n_is_planet_1_shifted(paper_gearset):
+    # REFERENCE.md section 3: with (Zs+Zr)/N an integer, planet n's response is
+    # planet 1's shifted by Zr*(n-1)/N mesh periods (mod 1), planet n leading.
+    g = paper_gearset.geometry
+    period = 1 / kinematics(paper_gearset).mesh_frequency_hz
+    t = np.linspace(0.002, 0.003, 211)
+    n = g.planets
+    shifts = [((g.ring_teeth * p) % n) / n * period for p in range(n)]
+    engine = Engine(paper_gearset)
+    times = np.sort(np.concatenate([t + s for s in shifts]))
+    values = engine.advance(times[-1], sample_times=times).values
+    lookup = {round(x, 15): row for x, row in zip(times, values)}
+    for p in range(1, n):
+        ring_1 = np.array([lookup[round(x + shifts[p], 15)][2 + n] for x in t])
+        ring_p = np.array([lookup[round(x, 15)][2 + n + p] for x in t])
+        sun_1 = np.array([lookup[round(x + shifts[p], 15)][2] for x in t])
+        sun_p = np.array([lookup[round(x, 15)][2 + p] for x in t])
+        assert rel_rms(ring_p, ring_1) < 1e-9
+        assert rel_rms(sun_p, sun_1) < 1e-9
+
+
+def _mean_loads(gearset, input_speed):
+    g = gearset.geometry
+    engine = Engine(gearset, input_speed=input_speed)
+    period = 1 / engine.dynamics(input_speed).mesh_frequency
+    mean = engine.advance(20 * period, mean_edges=[0.0, 20 * period]).values[0]
+    n = g.planets
+    torque_error = mean[2 : 2 + n].sum() * g.base_radius(g.sun_pitch_radius) / gearset.operation.input_torque - 1
+    planet_error = np.max(np.abs(mean[2 + n : 2 + 2 * n] / mean[2 : 2 + n] - 1))
+    return torque_error, planet_error, mean
+
+
+def test_mean_mesh_forces_balance_the_torque(paper_gearset):
+    # Over whole mesh cycles of the periodic state the sun (no torsional support)
+    # is in moment balance on average, sum(F_sn)*r_bs = T, and so is each planet,
+    # mean F_sn = mean F_rn.  The rigid-body constraint leaves a defect of order
+    # Omega^2*m_p/k (~1e-5 at the paper's speed), so it must shrink as Omega^2.
+    speed = paper_gearset.operation.input_speed
+    torque_error, planet_error, mean = _mean_loads(paper_gearset, speed)
+    assert abs(torque_error) < 1e-5 and planet_error < 1e-5
+    half_torque, half_planet, _ = _mean_loads(paper_gearset, speed / 2)
+    assert torque_error / half_torque == pytest.approx(4.0, rel=0.05)
+    assert planet_error / half_planet == pytest.approx(4.0, rel=0.05)
+    assert mean[0:2] == pytest.approx([0, 0], abs=1e-6)  # no mean ring acceleration
+
+
+def test_long_call_crosses_every_switch(paper_gearset):
+    # One 1.3 ms call ends in the same state as 13 calls of 0.1 ms.
+    one = Engine(paper_gearset)
+    one.advance(1.3e-3)
+    many = Engine(paper_gearset)
+    for _ in range(13):
+        many.advance(1e-4)
+    assert one.physical_state() == pytest.approx(many.physical_state(), rel=1e-9, abs=1e-15)
+
+
+def test_constant_stiffness_at_rest_is_static_load_sharing(paper_gearset):
+    # Analytical: equal stiffness, zero speed, static start: the state stays the
+    # static equilibrium and each mesh carries T/(N*r_bs).
+    constant = Mesh(stiffness_max=4e8, stiffness_min=4e8)
+    gs = dataclasses.replace(paper_gearset, sun_planet=constant, ring_planet=constant)
+    engine = Engine(gs, start="static", input_speed=0.0)
+    values = engine.advance(0.05, sample_times=np.linspace(0, 0.05, 11)).values
+    g = gs.geometry
+    n = g.planets
+    share = gs.operation.input_torque / (n * g.base_radius(g.sun_pitch_radius))
+    assert values[:, 2 : 2 + 2 * n] == pytest.approx(share, rel=1e-9)
+    assert np.abs(values[:, :2]).max() < 1e-6 * share / gs.ring.mass
+
+
+def test_torque_step_settles_to_new_equilibrium(paper_gearset):
+    constant = Mesh(stiffness_max=4e8, stiffness_min=4e8)
+    gs = dataclasses.replace(paper_gearset, sun_planet=constant, ring_planet=constant)
+    engine = Engine(gs, start="static", input_speed=0.0)
+    g = gs.geometry
+    share = 150.0 / (g.planets * g.base_radius(g.sun_pitch_radius))
+    # At the step the mesh forces (set by displacements) have not moved yet ...
+    first = engine.advance(1e-3, input_torque=300.0, sample_times=[0.0, 1e-3]).values
+    assert first[0, 2] == pytest.approx(share, rel=1e-9)
+    assert abs(first[1, 2] - share) > 1e-3 * share
+    # ... and the damped response settles on twice the load (slowest pole ~ -24/s).
+    late = engine.advance(1.5, sample_times=[1.5]).values[0]
+    assert late[2 : 2 + 2 * g.planets] == pytest.approx(2 * share, rel=1e-6)
+
+
+def test_state_is_continuous_across_input_changes(paper_gearset):
+    engine = Engine(paper_gearset)
+    engine.advance(1.3e-3)
+    x = engine.physical_state()
+    engine.advance(0.0, input_speed=200.0, input_torque=120.0)
+    assert engine.physical_state() == pytest.approx(x, rel=1e-9, abs=1e-18)
+
+
+def test_rest_start_decays_to_periodic_state(paper_gearset):
+    # Transient check: from rest, the response converges to the periodic state
+    # at the slowest decay rate (24 1/s): after 1.2 s within e^-29 of it.
+    period = 1 / kinematics(paper_gearset).mesh_frequency_hz
+    t = 1.2 + np.linspace(0, period, 50, endpoint=False)
+    settled = Engine(paper_gearset).advance(t[-1], sample_times=t).values
+    from_rest = Engine(paper_gearset, start="rest").advance(t[-1], sample_times=t).values
+    early = Engine(paper_gearset, start="rest").advance(t[-1] - 1.2, sample_times=t - 1.2).values
+    assert rel_rms(from_rest, settled) < 1e-6
+    assert rel_rms(early, settled) > 1e-2  # a real transient was there
+
+
+def test_speed_change_follows_mesh_phase(paper_gearset):
+    engine = Engine(paper_gearset)
+    start = engine.phase
+    engine.advance(1e-3, input_speed=100.0)
+    f_new = paper_gearset.geometry.ring_teeth * 100.0 * 39 / 132 / (2 * math.pi)
+    assert engine.phase - start == pytest.approx(f_new * 1e-3, rel=1e-12)
+    assert engine.input_speed == 100.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        (dict(duration=-1e-5), "duration must be >= 0"),
+        (dict(duration=float("nan")), "duration must be a finite number"),
+        (dict(duration=1e-5, input_speed=-1.0), "input_speed must be >= 0"),
+        (dict(duration=1e-5, input_torque=float("nan")), "input_torque must be a finite number"),
+        (dict(duration=1e-5, sample_times=[2e-5]), "sample_times must lie in"),
+        (dict(duration=1e-5, mean_edges=[1e-6, 1e-6]), "mean_edges must be increasing"),
+    ],
+)
+def test_bad_inputs_raise_input_error(paper_gearset, kwargs, fragment):
+    engine = Engine(paper_gearset)
+    with pytest.raises(InputError, match=fragment):
+        engine.advance(**kwargs)
+    assert isinstance(InputError("x"), ValueError)
+
+
+def test_free_translation_is_rejected(paper_gearset):
+    from planetfmu.config import Body
+    from planetfmu.errors import ConfigError
+
+    free = dataclasses.replace(
+        paper_gearset,
+        sun=Body(mass=2.3, bearing_stiffness=0.0),
+        ring=Body(mass=2.94, bearing_stiffness=0.0, torsional_stiffness=1e15),
+        carrier=Body(mass=15.0, bearing_stiffness=0.0),
+    )
+    with pytest.raises(ConfigError, match="translate freely"):
+        Engine(free)
