@@ -119,11 +119,12 @@ class Decimator:
         if count == 0:
             self._buffer = buffer
             return np.zeros((0, buffer.shape[1]))
-        # Output k uses buffer[k*L : k*L + T]; upfirdn's outputs sit at multiples
-        # of L of the full convolution, so align the window ends with them.
-        skip = (T - 1) % L
-        full = scipy.signal.upfirdn(h, buffer[skip:], up=1, down=L, axis=0)
-        first = (T - 1) // L
+        # Output k is the full convolution at buffer index k*L + T - 1; upfirdn
+        # returns it at multiples of L, so shift with leading zeros to align.
+        pad = (-(T - 1)) % L
+        padded = np.concatenate([np.zeros((pad, buffer.shape[1])), buffer])
+        full = scipy.signal.upfirdn(h, padded, up=1, down=L, axis=0)
+        first = (T - 1 + pad) // L
         out = full[first : first + count]
         self._buffer = buffer[count * L :]
         return out

@@ -140,6 +140,7 @@ class _SpeedDynamics:
                 P[k + 1] = step @ P[k]
                 p[k + 1] = step @ p[k] + self.trans_offset[k]
             self.from_cycle_start, self.from_cycle_start_offset = P[:S], p[:S]
+            self.from_cycle_start_t = np.ascontiguousarray(P[:S].transpose(0, 2, 1))
             self.cycle_map, self.cycle_offset = P[S], p[S]
 
     def periodic_start(self, torque: float) -> np.ndarray:
@@ -414,8 +415,9 @@ class Engine:
                 starts[0] = z
                 for i in range(1, cycles):
                     starts[i] = dyn.cycle_map @ starts[i - 1] + dyn.cycle_offset * torque
-                cyc_states = np.einsum("kij,cj->cki", dyn.from_cycle_start, starts)
-                cyc_states += dyn.from_cycle_start_offset[None] * torque
+                # (S, m, m) maps times (cycles, m) states, as one stacked BLAS product.
+                cyc_states = np.matmul(starts[None], dyn.from_cycle_start_t).transpose(1, 0, 2)
+                cyc_states = cyc_states + dyn.from_cycle_start_offset[None] * torque
                 cycle_index = c + np.arange(cycles)
                 cyc_phase = cycle_index[:, None] + sched.boundaries[None, :]
                 keep = (cyc_phase <= end_phase).ravel()

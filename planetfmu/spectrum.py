@@ -1,8 +1,9 @@
 """Amplitude spectrum and the sideband lines k*f_mesh + m*f_c.
 
-The spectrum is taken over a whole number of carrier revolutions, so that the
-frequency resolution is f_c/revolutions and every line k*f_mesh + m*f_c =
-(k*Zr + m)*f_c falls on a bin.  A Hann window, corrected for its coherent
+The spectrum is taken over a whole number of carrier revolutions (to the
+nearest sample), so that the frequency resolution is f_c/revolutions and every
+line k*f_mesh + m*f_c = (k*Zr + m)*f_c falls on a bin, to within the rounding
+of the record to whole samples (1e-6 of a bin for the paper's run).  A Hann window, corrected for its coherent
 gain, makes a sinusoid of amplitude A show a peak of A.
 
 Which lines a fixed transducer sees (REFERENCE.md section 4):
@@ -113,8 +114,9 @@ class Line:
     amplitude : float
         Spectrum amplitude there (signal unit).
     level_db : float
-        20*log10 of the amplitude over the strongest line of the same
-        harmonic (dB, <= 0).
+        20*log10 of the amplitude over the strongest line of all harmonics
+        analysed together (dB, <= 0), so a harmonic that is absent shows as
+        far below 0 dB.
     paper_rule, per_planet_rule : bool
         Whether the ``paper`` (m multiple of N) and ``per-planet``
         ((k*Zr + m) multiple of N) rules allow the line.
@@ -165,18 +167,17 @@ def sideband_lines(
         raise InputError(f"harmonics must be integers >= 1, got {harmonics}")
     if not isinstance(orders, int) or orders < 0:
         raise InputError(f"orders must be an integer >= 0, got {orders!r}")
+    rows = [
+        (k, m, k * mesh_frequency + m * carrier_frequency)
+        for k in harmonics
+        for m in range(-orders, orders + 1)
+    ]
+    amplitudes = [spectrum.amplitude_at(f) for _, _, f in rows]
+    strongest = max((a for a in amplitudes if np.isfinite(a)), default=float("nan"))
     lines = []
-    for k in harmonics:
-        rows = []
-        for m in range(-orders, orders + 1):
-            f = k * mesh_frequency + m * carrier_frequency
-            rows.append((m, f, spectrum.amplitude_at(f)))
-        strongest = max((a for _, _, a in rows if np.isfinite(a)), default=float("nan"))
-        for m, f, a in rows:
-            level = 20 * math.log10(a / strongest) if a > 0 and strongest > 0 else float("-inf")
-            lines.append(
-                Line(k, m, f, a, level, m % planets == 0, (k * ring_teeth + m) % planets == 0)
-            )
+    for (k, m, f), a in zip(rows, amplitudes):
+        level = 20 * math.log10(a / strongest) if a > 0 and strongest > 0 else float("-inf")
+        lines.append(Line(k, m, f, a, level, m % planets == 0, (k * ring_teeth + m) % planets == 0))
     return lines
 
 

@@ -1,0 +1,102 @@
+"""Command line: outputs, JSON keys, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from planetfmu.cli import main
+
+
+def run(capsys, *args):
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_info_json(capsys):
+    code, out, _ = run(capsys, "info", "--json")
+    data = json.loads(out)
+    assert code == 0
+    assert set(data) == {
+        "sun_frequency_hz",
+        "carrier_frequency_hz",
+        "mesh_frequency_hz",
+        "planet_pass_frequency_hz",
+        "ratio",
+    }
+    assert data["ratio"] == pytest.approx(0.2955, abs=5e-5)  # the paper's r
+
+
+def test_modes_json(capsys):
+    code, out, _ = run(capsys, "modes", "--json")
+    modes = json.loads(out)["modes"]
+    assert code == 0 and modes[0] == {"frequency_hz": 0.0, "type": "rotational", "multiplicity": 1}
+    assert {m["type"] for m in modes} == {"rotational", "translational", "planet"}
+    code, out, _ = run(capsys, "modes", "--json", "--speed-rpm", "2183.6")
+    assert code == 0 and len(json.loads(out)["modes"]) > len(modes)  # pairs split
+
+
+def test_simulate_and_sidebands(capsys, tmp_path):
+    record = tmp_path / "run.csv"
+    code, out, _ = run(capsys, "simulate", "--revolutions", "2", "--out", str(record))
+    assert code == 0 and "wrote" in out
+    header = record.read_text().splitlines()[0]
+    assert header == "time,signal,ring_acc_x,ring_acc_y,carrier_angle,v_1,v_2,v_3,v_4,mf_1,mf_2,mf_3,mf_4"
+    table = tmp_path / "lines.csv"
+    code, out, _ = run(capsys, "sidebands", str(record), "--harmonics", "3", "--orders", "4", "--out", str(table))
+    assert code == 0 and "3*GMF + 4*fc" in out
+    rows = table.read_text().splitlines()
+    assert rows[0].startswith("frequency_hz,harmonic,order,label") and len(rows) == 1 + 9
+
+
+def test_simulate_with_input_file(capsys, tmp_path):
+    inputs = tmp_path / "in.csv"
+    inputs.write_text("time,input_speed,input_torque\n0,228.7,150\n0.005,200,100\n")
+    record = tmp_path / "run.csv"
+    code, _, _ = run(capsys, "simulate", "--duration", "0.01", "--no-antialias", "--input-file", str(inputs), "--out", str(record))
+    assert code == 0 and len(record.read_text().splitlines()) == 1 + 500
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["simulate", "--out"], "expected one argument"),
+        (["simulate", "--duration", "-1", "--out", "x.csv"], "duration must be a finite number > 0"),
+        (["simulate", "--duration", "1", "--revolutions", "2", "--out", "x.csv"], "not allowed with argument"),
+        (["simulate", "--coupling", "both", "--out", "x.csv"], "invalid choice"),
+        (["simulate", "--sample-rate", "fast", "--out", "x.csv"], "invalid float value"),
+        (["simulate", "--input-file", "missing.csv", "--out", "x.csv"], "cannot read input file"),
+        (["simulate", "--out", "no/such/folder/x.csv"], "does not exist"),
+        (["info", "--config", "missing.toml"], "cannot read config file"),
+        (["sidebands", "missing.csv"], "cannot read"),
+        (["sidebands", "x.csv", "--harmonics", "1,a"], "--harmonics must be comma-separated integers"),
+        (["modes", "--speed-rpm", "-5"], "--speed-rpm must be a finite number >= 0"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, monkeypatch, args, fragment):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "x.csv").write_text("time,signal,carrier_angle\n0,1,0\n")
+    code, out, err = run(capsys, *args)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("planetfmu: error:") and fragment in lines[0]
+    assert "Traceback" not in err
+
+
+def test_bad_config_lists_every_problem(capsys, tmp_path):
+    config = tmp_path / "bad.toml"
+    config.write_text("[gearset]\nring_teeth = 90\nplanetz = 4\n[sun]\nmass = -1\n")
+    code, _, err = run(capsys, "info", "--config", str(config))
+    assert code == 2 and "4 problems" in err and "planetz" in err and "sun.mass" in err
+
+
+def test_console_script_is_installed():
+    result = subprocess.run(
+        [sys.executable, "-m", "planetfmu.cli", "info", "--json"], capture_output=True, text=True, check=False
+    )
+    assert result.returncode == 0 and "mesh_frequency_hz" in result.stdout
