@@ -46,6 +46,7 @@ START_STATES = ("periodic", "static", "rest")
 # modes: roundoff puts them near eps*max (1e-16), real modes are above 1e-8*max.
 _RIGID_FRACTION = 1e-12
 _CACHE_SIZE = 16
+_STEP_CACHE_SIZE = 256
 
 
 def output_names(planets: int) -> list[str]:
@@ -111,6 +112,8 @@ class _SpeedDynamics:
             out_modal[k] = H @ V[k]
             out_eq[k] = H @ xeq[k] + h
         self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
+        self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
+        self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
         self.out_modal, self.out_eq = out_modal, out_eq
         # The state is real, so its modal coordinates come in conjugate pairs:
         # outputs need one mode of each pair, counted twice, and the real modes.
@@ -397,20 +400,19 @@ class Engine:
             start_next = self._segment_start(c_next, k_next)
             if start_next > end_phase:
                 break
-            z = dyn.trans[k] @ (np.exp(dyn.lam[k] * (dyn.durations[k] - elapsed)) * z)
-            z = z + dyn.trans_offset[k] * torque
+            z = _cross(dyn, k, z, elapsed, torque)
             k, c, elapsed = k_next, c_next, 0.0
             times.append((start_next - phase0) / f)
             segs.append(k)
             cycs.append(c)
             states.append(z)
-            if k == 0:
-                break
+            if k == 0 and end_phase - start_next >= 1.0:
+                break  # whole cycles follow: batch them below
         times, segs, cycs, states = np.array(times), np.array(segs), np.array(cycs), np.array(states)
-        if k == 0:
+        if k == 0 and end_phase - self._segment_start(c, 0) >= 1.0:
             # Whole cycles: recurrence over cycle starts, then every segment start by one product.
             cycles = int(math.floor(end_phase - self._segment_start(c, 0))) + 1
-            if cycles > 1 or self._segment_start(c, 1 % S) <= end_phase:
+            if cycles > 1:
                 starts = np.empty((cycles, z.size), complex)
                 starts[0] = z
                 for i in range(1, cycles):
@@ -542,11 +544,118 @@ class Engine:
     def step(self, duration: float, input_speed: float, input_torque: float) -> np.ndarray:
         """Advance by ``duration`` (s) and return the outputs at its end.
 
-        The fast path for co-simulation: the same result as
-        ``advance(duration, ..., sample_times=[duration]).values[0]``.
+        The fast path for co-simulation, one communication step per call: the
+        same result as ``advance(duration, ..., sample_times=[duration])``,
+        in the order of :func:`output_names`.
+
+        Raises
+        ------
+        InputError
+            For a negative or non-finite step or invalid inputs.
         """
-        samples = self.advance(duration, input_speed, input_torque, sample_times=np.array([duration]))
-        return samples.values[0]
+        if not (duration >= 0 and math.isfinite(duration)):
+            raise InputError(f"duration must be a finite number >= 0 s, got {duration!r}")
+        if input_speed != self._speed or input_torque != self._torque:
+            _check_inputs(input_speed, input_torque)
+            self._change_inputs(float(input_speed), float(input_torque))
+        dyn, torque = self._dyn, self._torque
+        f = dyn.mesh_frequency
+        k, c, z = self._segment, self._cycle, self._z
+        if f == 0:
+            z = np.exp(dyn.lam[k] * duration) * z
+        else:
+            S = self.schedule.segments
+            phase0 = self.phase
+            end_phase = phase0 + f * duration
+            k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
+            start_next = self._segment_start(c_next, k_next)
+            if start_next > end_phase:
+                key = (k, duration)
+                grow = dyn.step_growth.get(key)
+                if grow is None:
+                    grow = np.exp(dyn.lam[k] * duration)
+                    if len(dyn.step_growth) < _STEP_CACHE_SIZE:  # variable steps must not grow it
+                        dyn.step_growth[key] = grow
+                z = grow * z
+            else:
+                elapsed = (phase0 - self._segment_start(c, k)) / f
+                while start_next <= end_phase:
+                    z = _cross(dyn, k, z, elapsed, torque)
+                    k, c, elapsed, last = k_next, c_next, 0.0, start_next
+                    k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
+                    start_next = self._segment_start(c_next, k_next)
+                z = np.exp(dyn.lam[k] * (duration - (last - phase0) / f)) * z
+        self._segment, self._cycle, self._z = k, c, z
+        self._phase_sum = _compensated_add(self._phase_sum, f * duration)
+        self._time_sum = _compensated_add(self._time_sum, duration)
+        return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque
+
+    def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
+        """Advance by ``duration`` (s); return the exact output means over its ``intervals`` equal parts.
+
+        The fast path of ``advance(duration, ..., mean_edges=...)`` for
+        acquisition one communication step at a time; rows are intervals,
+        columns as :func:`output_names`.
+        """
+        if input_speed != self._speed or input_torque != self._torque:
+            _check_inputs(input_speed, input_torque)
+            self._change_inputs(float(input_speed), float(input_torque))
+        dyn, k, z = self._dyn, self._segment, self._z
+        f = dyn.mesh_frequency
+        S = self.schedule.segments
+        k_next, c_next = (k + 1, self._cycle) if k + 1 < S else (0, self._cycle + 1)
+        crosses = f > 0 and self._segment_start(c_next, k_next) <= self.phase + f * duration
+        if not (duration > 0 and math.isfinite(duration)):
+            raise InputError(f"duration must be a finite number > 0 s, got {duration!r}")
+        if crosses:
+            return self._crossing_step_means(duration, intervals)
+        key = (k, duration, intervals)
+        kernels = dyn.mean_kernels.get(key)
+        if kernels is None:
+            lam = dyn.half_lam[k]
+            width = duration / intervals
+            starts = np.exp(np.outer(np.arange(intervals) * width, lam))
+            kernels = (starts * (np.expm1(lam * width) / (lam * width)), np.exp(dyn.lam[k] * duration))
+            if len(dyn.mean_kernels) < _STEP_CACHE_SIZE:
+                dyn.mean_kernels[key] = kernels
+        means = ((kernels[0] * z[dyn.half_modes[k]]) @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
+        self._z = kernels[1] * z
+        self._phase_sum = _compensated_add(self._phase_sum, f * duration)
+        self._time_sum = _compensated_add(self._time_sum, duration)
+        return means
+
+    def _crossing_step_means(self, duration: float, intervals: int) -> np.ndarray:
+        """:meth:`step_means` for a step with switching instants in it."""
+        dyn, torque = self._dyn, self._torque
+        times, segs, cycles, states = self._events(duration)
+        edges = np.arange(intervals + 1) * (duration / intervals)
+        total = np.zeros((intervals, self.output_count))
+        ends = np.append(times[1:], duration)
+        for t_e, t_end, k, z in zip(times, ends, segs, states):
+            # Each segment's share of every interval: integrate its exponentials
+            # between the interval edges clipped to the segment (zero outside).
+            points = np.clip(edges, t_e, t_end)
+            lam = dyn.half_lam[k]
+            grow = np.exp(np.outer(points - t_e, lam))
+            modal = (grow[1:] - grow[:-1]) * (z[dyn.half_modes[k]] / lam)
+            total += (modal @ dyn.half_out[k]).real + np.outer(np.diff(points), dyn.out_eq[k] * torque)
+        k = int(segs[-1])
+        self._z = np.exp(dyn.lam[k] * (duration - times[-1])) * states[-1]
+        self._segment, self._cycle = k, int(cycles[-1])
+        self._phase_sum = _compensated_add(self._phase_sum, dyn.mesh_frequency * duration)
+        self._time_sum = _compensated_add(self._time_sum, duration)
+        return total / np.diff(edges)[:, None]
+
+    def outputs(self) -> np.ndarray:
+        """Outputs at the current instant, in the order of :func:`output_names`."""
+        k = self._segment
+        return (self._dyn.out_modal[k] @ self._z).real + self._dyn.out_eq[k] * self._torque
+
+
+def _cross(dyn: _SpeedDynamics, k: int, z: np.ndarray, elapsed: float, torque: float) -> np.ndarray:
+    """Carry modal state ``z``, ``elapsed`` s into segment ``k``, to the start of the next segment."""
+    z = np.exp(dyn.lam[k] * (dyn.durations[k] - elapsed)) * z
+    return dyn.trans[k] @ z + dyn.trans_offset[k] * torque
 
 
 def _compensated_add(pair: tuple[float, float], increment: float) -> tuple[float, float]:
