@@ -38,7 +38,14 @@ import numpy as np
 
 from .config import Sensor
 
-__all__ = ["COUPLINGS", "modulation_functions", "attenuation", "sensor_signal", "coupled_vibrations"]
+__all__ = [
+    "COUPLINGS",
+    "modulation_functions",
+    "attenuation",
+    "sensor_signal",
+    "coupled_vibrations",
+    "transducer_sample",
+]
 
 COUPLINGS = ("paper", "per-planet")
 
@@ -117,3 +124,27 @@ def sensor_signal(modulation, vibrations, sensor: Sensor) -> np.ndarray:
     return (sensor.ring_radius - sensor.carrier_radius) * np.sum(
         np.asarray(modulation) * np.asarray(vibrations), axis=-1
     )
+
+
+def transducer_sample(carrier_angle: float, vibrations, sensor: Sensor) -> tuple[float, list[float]]:
+    """Signal (m/s^2) and every planet's MF (1/m) at one instant.
+
+    The scalar form of :func:`modulation_functions` and :func:`sensor_signal`
+    in plain Python floats, for a co-simulation step where numpy's per-call
+    overhead would dominate.  ``vibrations`` holds V_1..V_N (m/s^2).
+    """
+    planets = len(vibrations)
+    rr, rc = sensor.ring_radius, sensor.carrier_radius
+    base = carrier_angle - sensor.angle
+    step = 2 * math.pi / planets
+    mf = []
+    for n in range(planets):
+        cosine = math.cos(base + n * step)
+        if sensor.window == "distance":
+            mf.append(1.0 / math.sqrt(rr * rr + rc * rc - 2 * rr * rc * cosine))
+        elif sensor.window == "hann":
+            mf.append(sensor.hann_alpha * (1 - sensor.hann_beta * (1 - cosine) / 2) / (rr - rc))
+        else:
+            raise ValueError(f"sensor.window must be 'distance' or 'hann', got {sensor.window!r}")
+    signal = (rr - rc) * math.fsum(m * v for m, v in zip(mf, vibrations))
+    return signal, mf

@@ -1,0 +1,59 @@
+"""PlanetaryGearbox: FMI 2.0 co-simulation slave over planetfmu's GearboxStream.
+
+Inputs input_speed (rad/s) and input_torque (N*m) are held over each
+communication step; outputs are the state at its end (or, with the parameter
+antialias, the DAQ-like acquisition delayed by acquisition_delay_steps).
+"""
+
+import importlib
+import math
+
+import pythonfmu
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
+fmi = importlib.import_module(LIBRARY + ".fmi_variables")
+streaming = importlib.import_module(LIBRARY + ".streaming")
+errors = importlib.import_module(LIBRARY + ".errors")
+
+
+class PlanetaryGearbox(Fmi2Slave):
+    author = "planetfmu"
+    description = "Planetary gear set vibration: Lin & Parker model, square-wave mesh stiffness, exact integration"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._base = fmi.gearset_from_resources(self.resources)
+        self._specs = fmi.gearbox_variables(self._base)
+        fmi.register(self, self._specs, pythonfmu)
+        self._outputs = [s.name for s in self._specs if s.causality == "output" and s.type == "Real"]
+        self._stream = None
+
+    def exit_initialization_mode(self):
+        try:
+            gearset = fmi.gearset_from_parameters(fmi.parameter_values(self, self._specs), self._base)
+            self._stream = streaming.GearboxStream(
+                gearset, antialias=self.antialias, input_speed=self.input_speed, input_torque=self.input_torque
+            )
+        except (errors.ConfigError, errors.InputError) as error:
+            self.log(f"PlanetaryGearbox: {error}", Fmi2Status.error)
+            raise
+        self.acquisition_delay_steps = self._stream.delay_steps
+        self._publish(self._stream.outputs())
+
+    def do_step(self, current_time, step_size):
+        try:
+            out = self._stream.step(step_size, self.input_speed, self.input_torque)
+        except errors.InputError as error:
+            self.log(f"PlanetaryGearbox at t = {current_time!r} s: {error}", Fmi2Status.error)
+            return False
+        self._publish(out)
+        return True
+
+    def _publish(self, out):
+        self.carrier_angle = out.carrier_angle
+        self.carrier_speed = out.carrier_speed
+        self.mesh_frequency = self._base.geometry.ring_teeth * out.carrier_speed / math.tau
+        for name, value in zip(self._outputs[3:], out.values.tolist()):
+            setattr(self, name, value)

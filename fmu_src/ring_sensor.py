@@ -1,0 +1,47 @@
+"""RingSensor: FMI 2.0 co-simulation slave applying the paper's modulation (eq. 2-3).
+
+Inputs carrier_angle (rad) and v_1..v_N (m/s2); outputs signal (m/s2) and
+mf_1..mf_N (1/m), computed from the inputs of the same instant.
+"""
+
+import importlib
+
+import pythonfmu
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
+fmi = importlib.import_module(LIBRARY + ".fmi_variables")
+sensor = importlib.import_module(LIBRARY + ".sensor")
+errors = importlib.import_module(LIBRARY + ".errors")
+
+
+class RingSensor(Fmi2Slave):
+    author = "planetfmu"
+    description = "Ring-mounted transducer: distance-based modulation of each planet's vibration (Graja et al.)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._specs = fmi.sensor_variables(fmi.gearset_from_resources(self.resources))
+        fmi.register(self, self._specs, pythonfmu)
+        self._inputs = [f"v_{i}" for i in range(1, self.planets + 1)]
+        self._mf_names = [f"mf_{i}" for i in range(1, self.planets + 1)]
+        self._sensor = None
+
+    def exit_initialization_mode(self):
+        try:
+            self._sensor = fmi.sensor_from_parameters(fmi.parameter_values(self, self._specs))
+        except errors.ConfigError as error:
+            self.log(f"RingSensor: {error}", Fmi2Status.error)
+            raise
+        self._update()
+
+    def do_step(self, current_time, step_size):
+        self._update()
+        return True
+
+    def _update(self):
+        vibrations = [getattr(self, name) for name in self._inputs]
+        self.signal, mf = sensor.transducer_sample(self.carrier_angle, vibrations, self._sensor)
+        for name, value in zip(self._mf_names, mf):
+            setattr(self, name, value)

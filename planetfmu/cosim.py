@@ -1,0 +1,259 @@
+"""fmpy master: PlanetaryGearbox and RingSensor FMUs in a fixed-step co-simulation.
+
+Coupling is Gauss-Seidel: at each communication point t_k = k/fs the master
+sets the gearbox inputs (speed and torque sampled from the input schedule),
+steps the gearbox to t_k + 1/fs, passes its outputs to the sensor and steps
+the sensor, so the sensor sees the gearbox outputs of the same instant.
+``paper`` coupling wires ``ring_acc_y`` to every sensor input ``v_i``;
+``per-planet`` wires ``v_i`` to ``v_i``.
+
+Without anti-aliasing the outputs after the step ending at t_k are the record
+at t_k (t_0 after initialisation), exactly as :func:`planetfmu.simulation.simulate`
+samples.  With anti-aliasing the gearbox acquires like a DAQ and its outputs
+lag by D = ``acquisition_delay_steps``; the master labels the outputs after
+the step ending at t_k with t_{k-D} and runs D steps past the end, which
+reproduces simulate()'s zero-delay record.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from .config import GearSet
+from .errors import InputError
+from .fmi_variables import gearbox_variables, sensor_variables, WINDOW_CODES
+from .fmu_build import DEFAULT_FMU_DIR, build_fmus
+from .inputs import InputSchedule
+from .sensor import COUPLINGS
+from .simulation import DEFAULT_SAMPLE_RATE, Record, record_length
+
+__all__ = ["cosimulate", "iter_cosimulation", "FmuError", "FmuInstance"]
+
+
+class FmuError(RuntimeError):
+    """An FMU call failed; the message holds the FMU's own log lines."""
+
+
+class FmuInstance:
+    """One instantiated FMU with name-based access and its log collected.
+
+    Parameters
+    ----------
+    path : Path
+        The .fmu file.
+    instance_name : str
+    """
+
+    def __init__(self, path: Path, instance_name: str):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.path = Path(path)
+        self.description = read_model_description(str(self.path))
+        self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="planetfmu_fmu_"))
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.log: list[str] = []
+        self.fmu = FMU2Slave(
+            guid=self.description.guid,
+            unzipDirectory=self._unzipped,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
+        self.fmu.instantiate(loggingOn=True, callbacks=self._callbacks())
+
+    def _callbacks(self):
+        from ctypes import byref
+
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+        from fmpy.logging import addLoggerProxy
+
+        def logger(component, instance, status, category, message):
+            self.log.append(message.decode("utf-8", "replace"))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        self._keep_alive = callbacks  # ctypes callbacks must outlive the instance
+        return callbacks
+
+    def refs(self, names) -> list[int]:
+        """Value references of the variables ``names``."""
+        try:
+            return [self.variables[name].valueReference for name in names]
+        except KeyError as error:
+            raise InputError(f"{self.path.name} has no variable {error.args[0]!r}") from None
+
+    def set(self, values: dict) -> None:
+        """Set variables by name; the type comes from the model description."""
+        groups: dict[str, tuple[list, list]] = {}
+        for name, value in values.items():
+            kind = self.variables[name].type
+            refs, vals = groups.setdefault(kind, ([], []))
+            refs.append(self.variables[name].valueReference)
+            vals.append(value)
+        setters = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}
+        for kind, (refs, vals) in groups.items():
+            self.call(setters[kind], refs, vals)
+
+    def call(self, function, *args):
+        """Call an FMI function; failures raise FmuError with the FMU's log."""
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return function(*args)
+        except FMICallException as error:
+            detail = "; ".join(self.log[-3:]) or "no message logged"
+            raise FmuError(f"{self.path.name}: {error} {detail}") from None
+
+    def close(self) -> None:
+        try:
+            self.fmu.terminate()
+        except Exception:  # already failed or not initialised: freeing is what matters
+            pass
+        self.fmu.freeInstance()
+        shutil.rmtree(self._unzipped, ignore_errors=True)
+
+
+def _parameters(specs) -> dict:
+    return {spec.name: spec.start for spec in specs if spec.causality == "parameter"}
+
+
+def cosimulate(gearset: GearSet, **options) -> Record:
+    """Run the FMU chain and return the whole record; options of :func:`iter_cosimulation`."""
+    return Record.concatenate(list(iter_cosimulation(gearset, **options)))
+
+
+def iter_cosimulation(
+    gearset: GearSet,
+    *,
+    duration: float | None = None,
+    revolutions: float | None = None,
+    sample_rate: float = DEFAULT_SAMPLE_RATE,
+    coupling: str = "paper",
+    antialias: bool = True,
+    inputs: InputSchedule | None = None,
+    fmu_dir: str | Path = DEFAULT_FMU_DIR,
+    chunk_samples: int = 8192,
+    progress: bool = False,
+) -> Iterator[Record]:
+    """Co-simulate the two FMUs with fmpy and yield the record in chunks.
+
+    Options as :func:`planetfmu.simulation.iter_simulation`; ``fmu_dir`` is
+    where the FMUs are built (only if their sources or gear set changed).
+
+    Raises
+    ------
+    InputError
+        For invalid options.
+    FmuError
+        If an FMU call fails (with the FMU's logged message).
+    """
+    if coupling not in COUPLINGS:
+        raise InputError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
+    inputs = inputs or InputSchedule.from_gearset(gearset)
+    total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
+    fs = float(sample_rate)
+    built = build_fmus(gearset, fmu_dir)
+    n = gearset.geometry.planets
+    gearbox = FmuInstance(built.gearbox, "gearbox")
+    sensor = None
+    bar = None
+    try:
+        sensor = FmuInstance(built.sensor, "sensor")
+        speeds, torques = inputs.at(np.arange(total) / fs)
+        gb_params = _parameters(gearbox_variables(gearset))
+        gb_params["antialias"] = bool(antialias)
+        se_params = _parameters(sensor_variables(gearset))
+        se_params["window"] = WINDOW_CODES[gearset.sensor.window]
+        channel_names = ["ring_acc_x", "ring_acc_y"]
+        channel_names += [f"sun_mesh_force_{i}" for i in range(1, n + 1)]
+        channel_names += [f"ring_mesh_force_{i}" for i in range(1, n + 1)]
+        channel_names += [f"v_{i}" for i in range(1, n + 1)]
+        gb_out = gearbox.refs(["carrier_angle"] + channel_names)
+        gb_in = gearbox.refs(["input_speed", "input_torque"])
+        se_in = sensor.refs(["carrier_angle"] + [f"v_{i}" for i in range(1, n + 1)])
+        se_out = sensor.refs(["signal"] + [f"mf_{i}" for i in range(1, n + 1)])
+        acc_y = 2  # index of ring_acc_y in the gearbox outputs read below
+        v_slice = slice(1 + 2 + 2 * n, 1 + 2 + 3 * n)
+
+        def wire(gb_values):
+            wired = [gb_values[acc_y]] * n if coupling == "paper" else gb_values[v_slice]
+            return [gb_values[0]] + list(wired)
+
+        for fmu, params in ((gearbox, gb_params), (sensor, se_params)):
+            fmu.call(fmu.fmu.setupExperiment, None, 0.0)
+            fmu.call(fmu.fmu.enterInitializationMode)
+            fmu.set(params)
+        gearbox.call(gearbox.fmu.setReal, gb_in, [float(speeds[0]), float(torques[0])])
+        gearbox.call(gearbox.fmu.exitInitializationMode)
+        gb_values = gearbox.call(gearbox.fmu.getReal, gb_out)
+        sensor.call(sensor.fmu.setReal, se_in, wire(gb_values))
+        sensor.call(sensor.fmu.exitInitializationMode)
+        delay = gearbox.call(gearbox.fmu.getInteger, gearbox.refs(["acquisition_delay_steps"]))[0]
+
+        rows: list[list[float]] = []
+        first_label = 0
+        if delay == 0:
+            rows.append(list(gb_values) + list(sensor.call(sensor.fmu.getReal, se_out)))
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, unit="sample", unit_scale=True, delay=2.0, desc="cosim", leave=False)
+        steps = total - 1 + delay
+        for k in range(steps):
+            t = k / fs
+            m = min(k, total - 1)  # beyond the record the last inputs are held
+            gearbox.fmu.setReal(gb_in, [float(speeds[m]), float(torques[m])])
+            gearbox.call(gearbox.fmu.doStep, t, 1.0 / fs)
+            gb_values = gearbox.fmu.getReal(gb_out)
+            sensor.fmu.setReal(se_in, wire(gb_values))
+            sensor.call(sensor.fmu.doStep, t, 1.0 / fs)
+            label = k + 1 - delay
+            if label >= 0:
+                rows.append(list(gb_values) + list(sensor.fmu.getReal(se_out)))
+            if len(rows) == chunk_samples or (k == steps - 1 and rows):
+                yield _record(rows, first_label, fs, n, speeds, torques)
+                if bar is not None:
+                    bar.update(len(rows))
+                first_label += len(rows)
+                rows = []
+        if rows:
+            yield _record(rows, first_label, fs, n, speeds, torques)
+    finally:
+        if bar is not None:
+            bar.close()
+        gearbox.close()
+        if sensor is not None:
+            sensor.close()
+
+
+def _record(rows, first, fs, n, speeds, torques) -> Record:
+    data = np.array(rows)
+    count = data.shape[0]
+    index = first + np.arange(count)
+    return Record(
+        time=index / fs,
+        signal=data[:, 3 + 3 * n],
+        ring_acc_x=data[:, 1],
+        ring_acc_y=data[:, 2],
+        carrier_angle=data[:, 0],
+        v=data[:, 3 + 2 * n : 3 + 3 * n],
+        mf=data[:, 4 + 3 * n : 4 + 4 * n],
+        sun_mesh_force=data[:, 3 : 3 + n],
+        ring_mesh_force=data[:, 3 + n : 3 + 2 * n],
+        input_speed=speeds[index],
+        input_torque=torques[index],
+    )

@@ -1,0 +1,132 @@
+"""Build the PlanetaryGearbox and RingSensor FMUs with pythonfmu.
+
+Each FMU bundles its slave script from ``fmu_src/`` and a private copy of the
+physics modules of planetfmu under a unique package name
+(``planetfmu_<fmu>_<digest>``), so that it runs in any Python host with numpy
+and scipy, and two FMUs (or two builds) loaded in one process never share or
+shadow each other's modules.  The digest covers the sources, the build-time
+gear set and the pythonfmu version: an FMU is rebuilt only when one changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import re
+import shutil
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import GearSet
+from .errors import InputError
+from .fmi_variables import CONFIG_FILE, config_json
+
+__all__ = ["FMU_SCRIPTS", "build_fmus", "BuiltFmus", "DEFAULT_FMU_DIR"]
+
+DEFAULT_FMU_DIR = Path("build") / "fmus"
+FMU_SCRIPTS = {"PlanetaryGearbox": "planetary_gearbox.py", "RingSensor": "ring_sensor.py"}
+# The physics and signal processing an FMU needs; no CLI, plotting, building or masters.
+_BUNDLED_MODULES = (
+    "__init__.py",
+    "acquisition.py",
+    "config.py",
+    "engine.py",
+    "errors.py",
+    "fmi_variables.py",
+    "inputs.py",
+    "kinematics.py",
+    "mesh_stiffness.py",
+    "model.py",
+    "modes.py",
+    "sensor.py",
+    "simulation.py",
+    "spectrum.py",
+    "streaming.py",
+)
+_LIBRARY_LINE = re.compile(r'^LIBRARY = "planetfmu".*$', re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class BuiltFmus:
+    """Paths of the two FMUs and whether each was (re)built now."""
+
+    gearbox: Path
+    sensor: Path
+    rebuilt: tuple[str, ...]
+
+
+def _fmu_source_dir() -> Path:
+    spec = importlib.util.find_spec("fmu_src")
+    if spec is None or not spec.submodule_search_locations:
+        raise InputError("the fmu_src package (slave scripts) is not installed; reinstall planetfmu")
+    return Path(list(spec.submodule_search_locations)[0])
+
+
+def _digest(name: str, script: str, config: str) -> str:
+    import pythonfmu
+
+    library = Path(__file__).parent
+    h = hashlib.sha256()
+    for part in (name, script, config, pythonfmu.__version__):
+        h.update(part.encode())
+    for module in _BUNDLED_MODULES:
+        h.update((library / module).read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _bundled_module(fmu_path: Path) -> str | None:
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            return archive.read("resources/slavemodule.txt").decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+
+
+def _build_one(name: str, gearset_json: str, out_dir: Path, force: bool) -> tuple[Path, bool]:
+    from pythonfmu import FmuBuilder
+
+    script = (_fmu_source_dir() / FMU_SCRIPTS[name]).read_text(encoding="utf-8")
+    tag = _digest(name, script, gearset_json)
+    package = f"planetfmu_{name.lower()}_{tag}"
+    module = f"{Path(FMU_SCRIPTS[name]).stem}_{tag}"
+    target = out_dir / f"{name}.fmu"
+    if not force and target.exists() and _bundled_module(target) == module:
+        return target, False
+    if not _LIBRARY_LINE.search(script):
+        raise InputError(f"fmu_src/{FMU_SCRIPTS[name]} lacks its LIBRARY line")
+    with tempfile.TemporaryDirectory(prefix="planetfmu_build_") as staging:
+        staging = Path(staging)
+        script_path = staging / f"{module}.py"
+        script_path.write_text(_LIBRARY_LINE.sub(f'LIBRARY = "{package}"', script), encoding="utf-8")
+        library = staging / package
+        library.mkdir()
+        for file in _BUNDLED_MODULES:
+            shutil.copy2(Path(__file__).parent / file, library / file)
+        config = staging / CONFIG_FILE
+        config.write_text(gearset_json, encoding="utf-8")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        FmuBuilder.build_FMU(
+            script_path,
+            dest=target,
+            project_files=[library, config],
+            canGetAndSetFMUstate=False,
+            canSerializeFMUstate=False,
+        )
+    return target, True
+
+
+def build_fmus(gearset: GearSet | None = None, out_dir: str | Path = DEFAULT_FMU_DIR, *, force: bool = False) -> BuiltFmus:
+    """Build ``out_dir``/PlanetaryGearbox.fmu and RingSensor.fmu for ``gearset``.
+
+    Parameter start values come from ``gearset`` (default: Table 1).  An FMU
+    whose sources, gear set and pythonfmu version are unchanged is kept.
+    """
+    gearset = gearset or GearSet()
+    out_dir = Path(out_dir)
+    gearset_json = config_json(gearset)
+    gearbox, new_gearbox = _build_one("PlanetaryGearbox", gearset_json, out_dir, force)
+    sensor, new_sensor = _build_one("RingSensor", gearset_json, out_dir, force)
+    rebuilt = tuple(n for n, new in (("PlanetaryGearbox", new_gearbox), ("RingSensor", new_sensor)) if new)
+    return BuiltFmus(gearbox, sensor, rebuilt)
