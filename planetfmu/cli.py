@@ -19,6 +19,7 @@ import numpy as np
 from .config import load_config
 from .csv_io import read_columns_csv, write_record_csv, write_rows_csv
 from .errors import ConfigError, InputError
+from .fmu_build import DEFAULT_FMU_DIR
 from .inputs import InputSchedule
 from .kinematics import carrier_speed, kinematics
 from .modes import natural_modes
@@ -56,16 +57,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--speed-rpm", type=float, default=0.0, metavar="X", help="sun (input) speed in rpm (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON")
 
-    p = sub.add_parser("simulate", help="run the model and write a CSV record")
+    def run_options(p):
+        length = p.add_mutually_exclusive_group()
+        length.add_argument("--revolutions", type=float, metavar="R", help="carrier revolutions (default 16)")
+        length.add_argument("--duration", type=float, metavar="S", help="record length in s")
+        p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE, metavar="HZ", help="sample rate in Hz (default 50000)")
+        p.add_argument("--coupling", choices=COUPLINGS, default="paper", help="what eq. (3) modulates (default paper)")
+        p.add_argument("--no-antialias", action="store_true", help="plain point samples instead of anti-aliased acquisition")
+        p.add_argument("--input-file", metavar="CSV", help="time,input_speed (rad/s),input_torque (N*m) held from each row on")
+        p.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV")
+
+    p = sub.add_parser("simulate", help="run the model (library) and write a CSV record")
     config_option(p)
-    length = p.add_mutually_exclusive_group()
-    length.add_argument("--revolutions", type=float, metavar="R", help="carrier revolutions (default 16)")
-    length.add_argument("--duration", type=float, metavar="S", help="record length in s")
-    p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE, metavar="HZ", help="sample rate in Hz (default 50000)")
-    p.add_argument("--coupling", choices=COUPLINGS, default="paper", help="what eq. (3) modulates (default paper)")
-    p.add_argument("--no-antialias", action="store_true", help="plain point samples instead of anti-aliased acquisition")
-    p.add_argument("--input-file", metavar="CSV", help="time,input_speed (rad/s),input_torque (N*m) held from each row on")
-    p.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV")
+    run_options(p)
 
     p = sub.add_parser("sidebands", help="line table k*f_mesh + m*f_c of a recorded signal")
     p.add_argument("record", metavar="FILE.csv", help="CSV written by 'planetfmu simulate'")
@@ -75,9 +79,21 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--column", default="signal", help="column to analyse (default signal)")
     p.add_argument("--out", metavar="TABLE.csv", help="also write the table as CSV")
 
-    p = sub.add_parser("paper", help="reproduce the paper's figures and Table 3")
+    p = sub.add_parser("cosim", help="run the FMUs with the fmpy master and write a CSV record")
+    config_option(p)
+    run_options(p)
+    p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
+
+    p = sub.add_parser("build-fmus", help="build PlanetaryGearbox.fmu and RingSensor.fmu")
+    config_option(p)
+    p.add_argument("--out", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="output folder (default build/fmus)")
+    p.add_argument("--force", action="store_true", help="rebuild even if nothing changed")
+
+    p = sub.add_parser("paper", help="reproduce the paper's figures and Table 3 through the FMUs")
     config_option(p)
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default results)")
+    p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
+    p.add_argument("--library", action="store_true", help="run the library directly instead of the FMUs")
     return parser
 
 
@@ -107,7 +123,7 @@ def _modes(args) -> None:
         print(f"{mode.frequency_hz:15.2f}  {mode.type:<13} {mode.multiplicity}")
 
 
-def _simulate(args) -> None:
+def _run_to_csv(args, runner, **extra) -> None:
     gearset = load_config(args.config)
     inputs = InputSchedule.from_csv(args.input_file, gearset) if args.input_file else None
     options = dict(
@@ -120,9 +136,28 @@ def _simulate(args) -> None:
     out = Path(args.out)
     if out.parent and not out.parent.exists():
         raise InputError(f"--out: folder {str(out.parent)!r} does not exist")
-    chunks = iter_simulation(gearset, coupling=args.coupling, antialias=not args.no_antialias, progress=True, **options)
+    chunks = runner(gearset, coupling=args.coupling, antialias=not args.no_antialias, progress=True, **options, **extra)
     rows = write_record_csv(out, chunks)
     print(f"wrote {rows} samples ({total / args.sample_rate:.4g} s) to {out}")
+
+
+def _simulate(args) -> None:
+    _run_to_csv(args, iter_simulation)
+
+
+def _cosim(args) -> None:
+    from .cosim import iter_cosimulation
+
+    _run_to_csv(args, iter_cosimulation, fmu_dir=args.fmu_dir)
+
+
+def _build_fmus(args) -> None:
+    from .fmu_build import build_fmus
+
+    built = build_fmus(load_config(args.config), args.out, force=args.force)
+    for path in (built.gearbox, built.sensor):
+        state = "built" if path.stem in built.rebuilt else "up to date"
+        print(f"{path} ({state})")
 
 
 def _parse_harmonics(text: str) -> list[int]:
@@ -173,11 +208,28 @@ def _paper(args) -> None:
     from .paper import run_paper
 
     gearset = load_config(args.config)
-    result = run_paper(args.out, gearset, progress=True)
+    if args.library:
+        result = run_paper(args.out, gearset, progress=True)
+    else:
+        from .cosim import cosimulate
+
+        def through_fmus(gs, **options):
+            return cosimulate(gs, fmu_dir=args.fmu_dir, **options)
+
+        source = "the FMUs PlanetaryGearbox and RingSensor under the fmpy master (planetfmu cosim)"
+        result = run_paper(args.out, gearset, progress=True, runner=through_fmus, source=source)
     print(f"wrote {len(result['figures'])} figures, {result['table']} and {result['report']}")
 
 
-_COMMANDS = {"info": _info, "modes": _modes, "simulate": _simulate, "sidebands": _sidebands, "paper": _paper}
+_COMMANDS = {
+    "info": _info,
+    "modes": _modes,
+    "simulate": _simulate,
+    "cosim": _cosim,
+    "build-fmus": _build_fmus,
+    "sidebands": _sidebands,
+    "paper": _paper,
+}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -146,13 +146,15 @@ def iter_cosimulation(
     antialias: bool = True,
     inputs: InputSchedule | None = None,
     fmu_dir: str | Path = DEFAULT_FMU_DIR,
+    fmus: tuple[Path, Path] | None = None,
     chunk_samples: int = 8192,
     progress: bool = False,
 ) -> Iterator[Record]:
     """Co-simulate the two FMUs with fmpy and yield the record in chunks.
 
     Options as :func:`planetfmu.simulation.iter_simulation`; ``fmu_dir`` is
-    where the FMUs are built (only if their sources or gear set changed).
+    where the FMUs are built (only if their sources or gear set changed);
+    ``fmus`` (gearbox, sensor) runs other FMUs with the same variables instead.
 
     Raises
     ------
@@ -166,13 +168,13 @@ def iter_cosimulation(
     inputs = inputs or InputSchedule.from_gearset(gearset)
     total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
     fs = float(sample_rate)
-    built = build_fmus(gearset, fmu_dir)
+    gearbox_path, sensor_path = fmus if fmus is not None else _built(gearset, fmu_dir)
     n = gearset.geometry.planets
-    gearbox = FmuInstance(built.gearbox, "gearbox")
+    gearbox = FmuInstance(gearbox_path, "gearbox")
     sensor = None
     bar = None
     try:
-        sensor = FmuInstance(built.sensor, "sensor")
+        sensor = FmuInstance(sensor_path, "sensor")
         speeds, torques = inputs.at(np.arange(total) / fs)
         gb_params = _parameters(gearbox_variables(gearset))
         gb_params["antialias"] = bool(antialias)
@@ -238,6 +240,11 @@ def iter_cosimulation(
         gearbox.close()
         if sensor is not None:
             sensor.close()
+
+
+def _built(gearset: GearSet, fmu_dir) -> tuple[Path, Path]:
+    built = build_fmus(gearset, fmu_dir)
+    return built.gearbox, built.sensor
 
 
 def _record(rows, first, fs, n, speeds, torques) -> Record:

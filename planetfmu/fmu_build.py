@@ -23,7 +23,7 @@ from .config import GearSet
 from .errors import InputError
 from .fmi_variables import CONFIG_FILE, config_json
 
-__all__ = ["FMU_SCRIPTS", "build_fmus", "BuiltFmus", "DEFAULT_FMU_DIR"]
+__all__ = ["FMU_SCRIPTS", "build_fmus", "build_fmu", "BuiltFmus", "DEFAULT_FMU_DIR"]
 
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 FMU_SCRIPTS = {"PlanetaryGearbox": "planetary_gearbox.py", "RingSensor": "ring_sensor.py"}
@@ -84,18 +84,27 @@ def _bundled_module(fmu_path: Path) -> str | None:
         return None
 
 
-def _build_one(name: str, gearset_json: str, out_dir: Path, force: bool) -> tuple[Path, bool]:
+def build_fmu(script_path: str | Path, name: str, gearset: GearSet, out_dir: str | Path, *, force: bool = False) -> tuple[Path, bool]:
+    """Build ``out_dir``/``name``.fmu from one slave script; returns (path, rebuilt).
+
+    The script must import planetfmu through its ``LIBRARY = "planetfmu"``
+    line, which the build points at the bundled copy.
+    """
+    return _build_one(name, Path(script_path), config_json(gearset), Path(out_dir), force)
+
+
+def _build_one(name: str, script_path: Path, gearset_json: str, out_dir: Path, force: bool) -> tuple[Path, bool]:
     from pythonfmu import FmuBuilder
 
-    script = (_fmu_source_dir() / FMU_SCRIPTS[name]).read_text(encoding="utf-8")
+    script = script_path.read_text(encoding="utf-8")
     tag = _digest(name, script, gearset_json)
     package = f"planetfmu_{name.lower()}_{tag}"
-    module = f"{Path(FMU_SCRIPTS[name]).stem}_{tag}"
+    module = f"{script_path.stem}_{tag}"
     target = out_dir / f"{name}.fmu"
     if not force and target.exists() and _bundled_module(target) == module:
         return target, False
     if not _LIBRARY_LINE.search(script):
-        raise InputError(f"fmu_src/{FMU_SCRIPTS[name]} lacks its LIBRARY line")
+        raise InputError(f"{script_path} lacks its LIBRARY line")
     with tempfile.TemporaryDirectory(prefix="planetfmu_build_") as staging:
         staging = Path(staging)
         script_path = staging / f"{module}.py"
@@ -126,7 +135,8 @@ def build_fmus(gearset: GearSet | None = None, out_dir: str | Path = DEFAULT_FMU
     gearset = gearset or GearSet()
     out_dir = Path(out_dir)
     gearset_json = config_json(gearset)
-    gearbox, new_gearbox = _build_one("PlanetaryGearbox", gearset_json, out_dir, force)
-    sensor, new_sensor = _build_one("RingSensor", gearset_json, out_dir, force)
+    sources = _fmu_source_dir()
+    gearbox, new_gearbox = _build_one("PlanetaryGearbox", sources / FMU_SCRIPTS["PlanetaryGearbox"], gearset_json, out_dir, force)
+    sensor, new_sensor = _build_one("RingSensor", sources / FMU_SCRIPTS["RingSensor"], gearset_json, out_dir, force)
     rebuilt = tuple(n for n, new in (("PlanetaryGearbox", new_gearbox), ("RingSensor", new_sensor)) if new)
     return BuiltFmus(gearbox, sensor, rebuilt)

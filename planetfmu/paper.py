@@ -55,6 +55,7 @@ class _Run:
     spectra: dict  # coupling -> Spectrum
     lines: dict  # coupling -> {(k, m): Line}
     reference: dict  # coupling -> strongest line amplitude (m/s^2)
+    source: str  # what produced the record
 
     @property
     def one_revolution(self) -> np.ndarray:
@@ -62,10 +63,10 @@ class _Run:
         return self.records["paper"].carrier_angle < 2 * math.pi
 
 
-def _analyse(gearset: GearSet, sample_rate: float, revolutions: float, progress: bool) -> _Run:
+def _analyse(gearset: GearSet, sample_rate: float, revolutions: float, progress: bool, runner, source) -> _Run:
     """One engine run; both couplings' records, spectra and lines k*f_mesh + m*f_c."""
     kin = kinematics(gearset)
-    base = simulate(gearset, revolutions=revolutions, sample_rate=sample_rate, coupling="paper", progress=progress)
+    base = runner(gearset, revolutions=revolutions, sample_rate=sample_rate, coupling="paper", progress=progress)
     records, spectra, lines, reference = {}, {}, {}, {}
     for coupling in COUPLINGS:
         vibrations = coupled_vibrations(coupling, base.ring_acc_y, base.v)
@@ -82,7 +83,7 @@ def _analyse(gearset: GearSet, sample_rate: float, revolutions: float, progress:
         )
         lines[coupling] = {(line.harmonic, line.order): line for line in found}
         reference[coupling] = max(line.amplitude for line in found)
-    return _Run(gearset, kin, float(sample_rate), float(revolutions), records, spectra, lines, reference)
+    return _Run(gearset, kin, float(sample_rate), float(revolutions), records, spectra, lines, reference, source)
 
 
 def _level_db(amplitude: float, reference: float) -> float:
@@ -380,8 +381,9 @@ def _report(run: _Run, figures: list[Path], path: Path) -> Path:
 - Kinematics: f_sun = {kin.sun_frequency_hz:.4f} Hz, f_c = {kin.carrier_frequency_hz:.4f} Hz,
   f_mesh = {kin.mesh_frequency_hz:.3f} Hz, N*f_c = {kin.planet_pass_frequency_hz:.3f} Hz, ratio = {kin.ratio:.5f}
 - Sample rate {run.sample_rate:g} Hz, {run.revolutions:g} carrier revolutions
-  ({run.records['paper'].time.size} samples), anti-aliasing on, periodic start; one engine run,
+  ({run.records['paper'].time.size} samples), anti-aliasing on, periodic start; one run,
   both couplings derived from the same record
+- Produced by: {run.source}
 - Spectrum: Hann window over {spectrum.revolutions} whole revolutions, resolution {spectrum.resolution:.4f} Hz
 - Levels (dB) are relative to the strongest line of the same coupling at mesh harmonics 1-3
   (`paper`: {run.reference['paper']:.3g} m/s^2, `per-planet`: {run.reference['per-planet']:.3g} m/s^2)
@@ -430,7 +432,16 @@ Lines above -80 dB in this run:
     return path
 
 
-def run_paper(out_dir, gearset=None, *, progress=True, sample_rate=50e3, revolutions=16.0) -> dict:
+def run_paper(
+    out_dir,
+    gearset=None,
+    *,
+    progress=True,
+    sample_rate=50e3,
+    revolutions=16.0,
+    runner=None,
+    source="the planetfmu library (planetfmu.simulate)",
+) -> dict:
     """Simulate the paper's gear set and write its figures, Table 3 and a report.
 
     Parameters
@@ -445,6 +456,12 @@ def run_paper(out_dir, gearset=None, *, progress=True, sample_rate=50e3, revolut
         Output sample rate (Hz), default the paper's 50 kHz.
     revolutions : float
         Record length in carrier revolutions (-); the spectrum uses the whole ones.
+    runner : callable, optional
+        ``runner(gearset, revolutions=, sample_rate=, coupling=, progress=)``
+        returning a :class:`~planetfmu.simulation.Record`; default
+        :func:`~planetfmu.simulation.simulate`.  The CLI passes the FMU master.
+    source : str
+        What ``runner`` is, for the report.
 
     Returns
     -------
@@ -459,7 +476,7 @@ def run_paper(out_dir, gearset=None, *, progress=True, sample_rate=50e3, revolut
     figures: list[Path] = []
     with tqdm(total=len(_FIGURES) + 3, desc="paper", unit="step", file=sys.stderr, disable=not progress) as bar:
         bar.set_postfix_str("simulate")
-        run = _analyse(gearset, sample_rate, revolutions, progress)
+        run = _analyse(gearset, sample_rate, revolutions, progress, runner or simulate, source)
         bar.update()
         for name, draw in _FIGURES:
             bar.set_postfix_str(name)

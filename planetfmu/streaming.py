@@ -96,6 +96,12 @@ class GearboxStream:
         self._step_size: float | None = None
         self._fir: _CausalFir | None = None
         self._history: deque[tuple[float, float]] = deque()  # (angle, carrier speed) at step ends
+        self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
+
+    def _carrier_speed(self, input_speed: float) -> float:
+        if input_speed != self._last_speed[0]:
+            self._last_speed = (input_speed, carrier_speed(self.gearset, input_speed))
+        return self._last_speed[1]
 
     @property
     def delay_steps(self) -> int:
@@ -118,7 +124,7 @@ class GearboxStream:
         """
         if not self.antialias:
             values = self.engine.step(step_size, input_speed, input_torque)
-            return StreamOutputs(self.engine.carrier_angle, carrier_speed(self.gearset, self.engine.input_speed), values)
+            return StreamOutputs(self.engine.carrier_angle, self._carrier_speed(self.engine.input_speed), values)
         if self._step_size is None:
             self._begin_acquisition(step_size, input_speed, input_torque)
         elif step_size != self._step_size:
@@ -154,7 +160,7 @@ class GearboxStream:
     def _acquire(self, input_speed: float, input_torque: float) -> StreamOutputs:
         engine = self.engine
         means = engine.step_means(self._step_size, input_speed, input_torque, self._intervals)
-        self._history.append((engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed)))
+        self._history.append((engine.carrier_angle, self._carrier_speed(engine.input_speed)))
         values = self._fir.push(means)
         # The filter's centre is D steps back: report that instant's angle and speed.
         angle, speed = self._history[0]

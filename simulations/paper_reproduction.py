@@ -1,0 +1,34 @@
+"""The paper's figures, Table 3 and report, produced through the FMUs (the main job).
+
+    python simulations/paper_reproduction.py [OUT_DIR]
+"""
+
+from __future__ import annotations
+
+import sys
+
+from planetfmu.config import GearSet
+from planetfmu.cosim import cosimulate
+from planetfmu.fmu_build import DEFAULT_FMU_DIR
+from planetfmu.paper import run_paper
+
+
+def run(out_dir="results", *, revolutions=16.0, fmu_dir=DEFAULT_FMU_DIR, gearset=None, progress=True) -> dict:
+    """Write the reproduction into ``out_dir``; returns :func:`planetfmu.paper.run_paper`'s dict."""
+
+    def through_fmus(gs, **options):
+        return cosimulate(gs, fmu_dir=fmu_dir, **options)
+
+    return run_paper(
+        out_dir,
+        gearset or GearSet(),
+        progress=progress,
+        revolutions=revolutions,
+        runner=through_fmus,
+        source="the FMUs PlanetaryGearbox and RingSensor under the fmpy master (simulations/paper_reproduction.py)",
+    )
+
+
+if __name__ == "__main__":
+    result = run(sys.argv[1] if len(sys.argv) > 1 else "results")
+    print(result["report"])

@@ -1,0 +1,33 @@
+"""A load step driven from outside, as another FMU would drive it: the mesh forces follow the torque.
+
+    python simulations/torque_step.py
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planetfmu.config import GearSet
+from planetfmu.cosim import cosimulate
+from planetfmu.fmu_build import DEFAULT_FMU_DIR
+from planetfmu.inputs import InputSchedule
+
+
+def run(*, duration=0.4, step_time=0.2, torque_before=150.0, torque_after=300.0, fmu_dir=DEFAULT_FMU_DIR, gearset=None) -> dict:
+    """Record and the mean ring-mesh force (N) over the last 20 % before and after the step."""
+    gearset = gearset or GearSet()
+    speed = gearset.operation.input_speed
+    inputs = InputSchedule(np.array([0.0, step_time]), np.array([speed, speed]), np.array([torque_before, torque_after]))
+    record = cosimulate(gearset, fmu_dir=fmu_dir, duration=duration, inputs=inputs)
+    before = (record.time > 0.8 * step_time) & (record.time < step_time)
+    after = record.time > step_time + 0.8 * (duration - step_time)
+    return {
+        "record": record,
+        "mean_force_before": float(record.ring_mesh_force[before].mean()),
+        "mean_force_after": float(record.ring_mesh_force[after].mean()),
+    }
+
+
+if __name__ == "__main__":
+    result = run()
+    print(f"mean ring-mesh force {result['mean_force_before']:.1f} N -> {result['mean_force_after']:.1f} N")

@@ -1,0 +1,174 @@
+"""Integration: the FMUs under fmpy (validation, CLI, simulate_fmu) and the co-simulation master."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import read_model_description, simulate_fmu  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from planetfmu.config import GearSet, Geometry, Operation  # noqa: E402
+from planetfmu.cosim import cosimulate  # noqa: E402
+from planetfmu.fmi_variables import gearbox_variables, sensor_variables  # noqa: E402
+from planetfmu.fmu_build import build_fmus  # noqa: E402
+from planetfmu.inputs import InputSchedule  # noqa: E402
+from planetfmu.kinematics import kinematics  # noqa: E402
+from planetfmu.simulation import simulate  # noqa: E402
+from planetfmu.spectrum import amplitude_spectrum, sideband_lines  # noqa: E402
+
+
+def rel_rms(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b**2)))
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fmus")
+    build_fmus(GearSet(), out)
+    return out
+
+
+def test_fmpy_validation_finds_nothing(fmu_dir):
+    for name in ("PlanetaryGearbox.fmu", "RingSensor.fmu"):
+        assert validate_fmu(str(fmu_dir / name)) == [], name
+
+
+def test_variable_names_and_units(fmu_dir):
+    gearbox = {v.name: v for v in read_model_description(str(fmu_dir / "PlanetaryGearbox.fmu")).modelVariables}
+    assert {n for n, v in gearbox.items() if v.causality == "input"} == {"input_speed", "input_torque"}
+    outputs = {n for n, v in gearbox.items() if v.causality == "output"}
+    expected = {"carrier_angle", "carrier_speed", "ring_acc_x", "ring_acc_y", "mesh_frequency", "acquisition_delay_steps"}
+    expected |= {f"{p}_{i}" for p in ("v", "sun_mesh_force", "ring_mesh_force") for i in range(1, 5)}
+    assert outputs == expected
+    for name in ("sun_teeth", "ring_teeth", "module", "pressure_angle", "sun_mass", "planet_bearing_stiffness",
+                 "mesh_sun_planet_stiffness_max", "damping_stiffness_coefficient", "ring_torsional_stiffness"):
+        assert gearbox[name].causality == "parameter", name
+    assert gearbox["sun_teeth"].type == "Integer" and gearbox["planets"].variability == "constant"
+    assert all("[" in v.description for v in gearbox.values())  # every description carries its unit
+    sensor = {v.name: v for v in read_model_description(str(fmu_dir / "RingSensor.fmu")).modelVariables}
+    assert {n for n, v in sensor.items() if v.causality == "input"} == {"carrier_angle", "v_1", "v_2", "v_3", "v_4"}
+    assert {n for n, v in sensor.items() if v.causality == "output"} == {"signal", "mf_1", "mf_2", "mf_3", "mf_4"}
+    for name in ("ring_radius", "carrier_radius", "sensor_angle", "window", "hann_alpha", "hann_beta"):
+        assert sensor[name].causality == "parameter", name
+
+
+def test_start_values_come_from_the_config(tmp_path):
+    gs = dataclasses.replace(GearSet(), operation=Operation(input_speed=100.0, input_torque=80.0))
+    build_fmus(gs, tmp_path)
+    variables = {v.name: v for v in read_model_description(str(tmp_path / "PlanetaryGearbox.fmu")).modelVariables}
+    assert float(variables["input_speed"].start) == 100.0 and float(variables["input_torque"].start) == 80.0
+    expected = {s.name: s.start for s in gearbox_variables(gs) if s.causality == "parameter"}
+    assert float(variables["sun_equivalent_mass"].start) == pytest.approx(expected["sun_equivalent_mass"])
+
+
+def test_rebuild_only_when_something_changed(tmp_path):
+    first = build_fmus(GearSet(), tmp_path)
+    assert set(first.rebuilt) == {"PlanetaryGearbox", "RingSensor"}
+    stamp = first.gearbox.stat().st_mtime_ns
+    again = build_fmus(GearSet(), tmp_path)
+    assert again.rebuilt == () and first.gearbox.stat().st_mtime_ns == stamp
+    changed = build_fmus(dataclasses.replace(GearSet(), operation=Operation(input_torque=100.0)), tmp_path)
+    assert set(changed.rebuilt) == {"PlanetaryGearbox", "RingSensor"}
+
+
+def test_fmpy_simulate_fmu_matches_the_library(fmu_dir):
+    # fmpy's own master, point values: the gearbox alone against the library.
+    gs = GearSet()
+    result = simulate_fmu(
+        str(fmu_dir / "PlanetaryGearbox.fmu"),
+        stop_time=0.01,
+        output_interval=2e-5,
+        start_values={"input_torque": 150.0},
+    )
+    library = simulate(gs, duration=0.01 + 2e-5, antialias=False)
+    n = min(result.size, library.time.size)
+    assert result["time"][:n] == pytest.approx(library.time[:n], abs=1e-12)
+    assert rel_rms(result["ring_acc_y"][:n], library.ring_acc_y[:n]) < 1e-9
+    assert rel_rms(result["v_3"][:n], library.v[:n, 2]) < 1e-9
+    assert result["mesh_frequency"][-1] == pytest.approx(kinematics(gs).mesh_frequency_hz, rel=1e-12)
+
+
+@pytest.mark.parametrize("antialias", [False, True])
+@pytest.mark.parametrize("coupling", ["paper", "per-planet"])
+def test_cosim_matches_simulate(fmu_dir, antialias, coupling):
+    # Issue 3: the FMU chain reproduces the library to 1e-9 relative RMS.
+    gs = GearSet()
+    inputs = InputSchedule(np.array([0.0, 0.004, 0.007]), np.array([228.7, 228.7, 200.0]), np.array([150.0, 220.0, 220.0]))
+    options = dict(duration=0.012, antialias=antialias, coupling=coupling, inputs=inputs)
+    fmi = cosimulate(gs, fmu_dir=fmu_dir, **options)
+    library = simulate(gs, **options)
+    for name, column in library.columns().items():
+        if name == "time":
+            assert np.array_equal(fmi.time, column)
+        else:
+            assert rel_rms(fmi.columns()[name], column) < 1e-9, name
+
+
+def test_cosim_sidebands_against_table_3(fmu_dir):
+    gs = GearSet()
+    kin = kinematics(gs)
+    record = cosimulate(gs, fmu_dir=fmu_dir, revolutions=8)
+    spectrum = amplitude_spectrum(record.signal, 50e3, kin.carrier_frequency_hz)
+    lines = sideband_lines(
+        spectrum, mesh_frequency=kin.mesh_frequency_hz, carrier_frequency=kin.carrier_frequency_hz,
+        ring_teeth=93, planets=4, harmonics=(3,), orders=12,
+    )
+    # Paper, Table 3: 3000 Hz with +/-4, 8, 12 f_c (2871 ... 3129 Hz).
+    family = [l for l in lines if l.order % 4 == 0]
+    assert [round(l.frequency_hz) for l in family] == [2871, 2914, 2957, 3000, 3043, 3086, 3129]
+    assert all(l.level_db > -60 for l in family)
+    strongest = max(l.amplitude for l in family)
+    assert max(l.amplitude for l in lines if l.order % 4) < strongest * 10 ** (-50 / 20)
+
+
+def test_fmpy_command_line(fmu_dir, tmp_path):
+    out = tmp_path / "gearbox.csv"
+    fmpy_cli = [sys.executable, "-m", "fmpy.cli"]
+    run = subprocess.run(
+        fmpy_cli + ["simulate", str(fmu_dir / "PlanetaryGearbox.fmu"), "--stop-time", "0.01",
+                    "--output-interval", "2e-5", "--start-values", "input_torque", "150", "--output-file", str(out)],
+        capture_output=True, text=True, check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    header = out.read_text().splitlines()[0]
+    assert "ring_acc_y" in header and len(out.read_text().splitlines()) >= 501
+    sensor_in = tmp_path / "sensor_in.csv"
+    angles = np.linspace(0, 2 * math.pi, 50)
+    rows = "\n".join(f"{t},{a},1,1,1,1" for t, a in zip(np.linspace(0, 0.098, 50), angles))
+    sensor_in.write_text("time,carrier_angle,v_1,v_2,v_3,v_4\n" + rows + "\n")
+    sensor_out = tmp_path / "sensor.csv"
+    run = subprocess.run(
+        fmpy_cli + ["simulate", str(fmu_dir / "RingSensor.fmu"), "--stop-time", "0.09", "--output-interval", "0.002",
+                    "--input-file", str(sensor_in), "--output-file", str(sensor_out)],
+        capture_output=True, text=True, check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    data = np.genfromtxt(sensor_out, delimiter=",", names=True)
+    # With every V_i = 1 the signal is (Rr - Rc)*sum(MF_i): between N*(Rr-Rc)/(Rr+Rc) and N.
+    assert np.all(data["signal"] > 4 * 0.054 / 0.318) and np.all(data["signal"] < 4)
+
+
+def test_two_builds_share_one_process(tmp_path):
+    # Different planet counts: different variable lists and bundled packages, one process.
+    three = GearSet(geometry=Geometry(planets=3, sun_teeth=30, planet_teeth=30, ring_teeth=90))
+    build_fmus(three, tmp_path / "n3")
+    build_fmus(GearSet(), tmp_path / "n4")
+    r3 = simulate_fmu(str(tmp_path / "n3" / "PlanetaryGearbox.fmu"), stop_time=0.002, output_interval=2e-5)
+    r4 = simulate_fmu(str(tmp_path / "n4" / "PlanetaryGearbox.fmu"), stop_time=0.002, output_interval=2e-5)
+    assert "v_3" in r3.dtype.names and "v_4" not in r3.dtype.names and "v_4" in r4.dtype.names
+    lib3 = simulate(three, duration=0.002 + 2e-5, antialias=False)
+    assert rel_rms(r3["ring_mesh_force_2"][: lib3.time.size], lib3.ring_mesh_force[: r3.size, 1]) < 1e-9
+
+
+def test_sensor_variables_follow_the_config():
+    names = [s.name for s in sensor_variables(GearSet(geometry=Geometry(planets=3, sun_teeth=30, planet_teeth=30, ring_teeth=90)))]
+    assert "v_3" in names and "v_4" not in names and "mf_3" in names
