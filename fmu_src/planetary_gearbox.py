@@ -31,16 +31,33 @@ class PlanetaryGearbox(Fmi2Slave):
         self._stream = None
 
     def exit_initialization_mode(self):
+        self._stream = self._new_stream()
+        self.acquisition_delay_steps = self._stream.delay_steps
+        self._publish(self._stream.outputs())
+
+    def _new_stream(self):
         try:
             gearset = fmi.gearset_from_parameters(fmi.parameter_values(self, self._specs), self._base)
-            self._stream = streaming.GearboxStream(
+            return streaming.GearboxStream(
                 gearset, antialias=self.antialias, input_speed=self.input_speed, input_torque=self.input_torque
             )
         except (errors.ConfigError, errors.InputError) as error:
             self.log(f"PlanetaryGearbox: {error}", Fmi2Status.error)
             raise
-        self.acquisition_delay_steps = self._stream.delay_steps
-        self._publish(self._stream.outputs())
+
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["_stream"] = None if self._stream is None else self._stream.get_state()
+        return state
+
+    def _set_fmu_state(self, state):
+        state = dict(state)
+        stream = state.pop("_stream", None)
+        super()._set_fmu_state(state)
+        self._stream = None
+        if stream is not None:
+            self._stream = self._new_stream()
+            self._stream.set_state(stream)
 
     def do_step(self, current_time, step_size):
         try:

@@ -36,6 +36,10 @@ class RingSensor(Fmi2Slave):
             raise
         self._update()
 
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)
+        self._sensor = fmi.sensor_from_parameters(fmi.parameter_values(self, self._specs))
+
     def do_step(self, current_time, step_size):
         self._update()
         return True

@@ -351,6 +351,46 @@ class Engine:
         k = self._segment
         return (self._dyn.V[k] @ self._z).real + self._dyn.xeq[k] * self._torque
 
+    def get_state(self) -> dict:
+        """The whole integration state as plain JSON-ready values (for FMU state).
+
+        :meth:`set_state` restores it bit for bit: modal data are recomputed
+        deterministically from the speed.
+        """
+        return {
+            "time": list(self._time_sum),
+            "phase": list(self._phase_sum),
+            "segment": self._segment,
+            "cycle": self._cycle,
+            "input_speed": self._speed,
+            "input_torque": self._torque,
+            "z_real": self._z.real.tolist(),
+            "z_imag": self._z.imag.tolist(),
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` of an engine of the same gear set.
+
+        Raises
+        ------
+        InputError
+            If the state does not fit this engine.
+        """
+        try:
+            z = np.array(state["z_real"], dtype=float) + 1j * np.array(state["z_imag"], dtype=float)
+            speed, torque = float(state["input_speed"]), float(state["input_torque"])
+            segment, cycle = int(state["segment"]), int(state["cycle"])
+            time_sum = (float(state["time"][0]), float(state["time"][1]))
+            phase_sum = (float(state["phase"][0]), float(state["phase"][1]))
+        except (KeyError, TypeError, ValueError, IndexError) as error:
+            raise InputError(f"not an engine state: {error}") from None
+        if z.shape != (self.state_size,) or not 0 <= segment < self.schedule.segments:
+            raise InputError("the state belongs to another gear set (state size or segment count differ)")
+        _check_inputs(speed, torque)
+        self._set_dynamics(speed, torque)
+        self._segment, self._cycle, self._z = segment, cycle, z
+        self._time_sum, self._phase_sum = time_sum, phase_sum
+
     def set_physical_state(self, x: np.ndarray) -> None:
         """Replace the state [r, r'] (m, m/s) at the current phase and inputs."""
         k = self._segment

@@ -120,8 +120,8 @@ def _build_one(name: str, script_path: Path, gearset_json: str, out_dir: Path, f
             script_path,
             dest=target,
             project_files=[library, config],
-            canGetAndSetFMUstate=False,
-            canSerializeFMUstate=False,
+            canGetAndSetFMUstate=True,
+            canSerializeFMUstate=True,
         )
     return target, True
 

@@ -98,6 +98,32 @@ class GearboxStream:
         self._history: deque[tuple[float, float]] = deque()  # (angle, carrier speed) at step ends
         self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
 
+    def get_state(self) -> dict:
+        """Engine, filter and delay line as plain JSON-ready values (for FMU state)."""
+        fir = None
+        if self._fir is not None:
+            fir = {"buffer": self._fir._buffer.tolist(), "filled": self._fir._filled}
+        return {
+            "engine": self.engine.get_state(),
+            "step_size": self._step_size,
+            "fir": fir,
+            "history": [list(item) for item in self._history],
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` of a stream of the same gear set and antialias setting."""
+        self.engine.set_state(state["engine"])
+        self._step_size = state["step_size"]
+        self._fir = None
+        if state["fir"] is not None:
+            design = AntiAliasFilter(1.0 / self._step_size)
+            self._intervals = design.oversampling
+            self._fir = _CausalFir(design.taps, self.engine.output_count)
+            self._fir._buffer = np.array(state["fir"]["buffer"], dtype=float)
+            self._fir._filled = int(state["fir"]["filled"])
+        maxlen = AntiAliasFilter(1.0).delay_samples + 1 if self.antialias else None
+        self._history = deque((tuple(item) for item in state["history"]), maxlen=maxlen)
+
     def _carrier_speed(self, input_speed: float) -> float:
         if input_speed != self._last_speed[0]:
             self._last_speed = (input_speed, carrier_speed(self.gearset, input_speed))

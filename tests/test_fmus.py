@@ -194,3 +194,51 @@ def test_cli_build_fmus_and_cosim(tmp_path, capsys):
     a = np.loadtxt(fmi_csv, delimiter=",", skiprows=1)
     b = np.loadtxt(lib_csv, delimiter=",", skiprows=1)
     assert rel_rms(a[:, 1], b[:, 1]) < 1e-9
+
+
+@pytest.mark.parametrize("antialias", [False, True])
+def test_fmu_state_restores_bit_identically(fmu_dir, antialias):
+    # Save at t1, run to t2, restore, run again: identical; the same through
+    # serialize/deserialize into a fresh instance.
+    from planetfmu.cosim import FmuInstance
+
+    def start(name):
+        instance = FmuInstance(fmu_dir / "PlanetaryGearbox.fmu", name)
+        instance.fmu.setupExperiment(startTime=0.0)
+        instance.fmu.enterInitializationMode()
+        instance.set({"antialias": antialias, "input_torque": 180.0})
+        instance.fmu.exitInitializationMode()
+        return instance
+
+    h = 2e-5
+    first, fresh = start("first"), start("fresh")
+    try:
+        outputs = first.refs(["ring_acc_y", "carrier_angle", "v_2", "ring_mesh_force_4"])
+        for k in range(60):
+            first.fmu.doStep(k * h, h)
+        saved = first.fmu.getFMUstate()
+        blob = first.fmu.serializeFMUstate(saved)
+
+        def run(instance):
+            rows = []
+            for k in range(60, 130):
+                instance.fmu.setReal(instance.refs(["input_speed"]), [228.0 if k < 100 else 200.0])
+                instance.fmu.doStep(k * h, h)
+                rows.append(instance.fmu.getReal(outputs))
+            return rows
+
+        reference = run(first)
+        first.fmu.setFMUstate(saved)
+        assert run(first) == reference
+        fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(blob))
+        assert run(fresh) == reference
+        first.fmu.freeFMUState(saved)
+    finally:
+        first.close()
+        fresh.close()
+
+
+def test_fmus_declare_state_capabilities(fmu_dir):
+    for name in ("PlanetaryGearbox.fmu", "RingSensor.fmu"):
+        cs = read_model_description(str(fmu_dir / name)).coSimulation
+        assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate, name
