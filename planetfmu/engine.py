@@ -542,14 +542,18 @@ class Engine:
         phase = self.phase + self._dyn.mesh_frequency * t
         return 2 * math.pi * phase / self.gearset.geometry.ring_teeth
 
-    def _point_values(self, t, event_times, event_segs, event_states) -> np.ndarray:
-        dyn = self._dyn
-        e = self._locate(t, event_times)
+    def _by_segment(self, times, event_times, event_segs):
+        """Group instants by the segment of the event they follow: (k, rows, events)."""
+        e = self._locate(times, event_times)
         seg = event_segs[e]
-        out = np.empty((t.size, self.output_count))
         for k in np.unique(seg):
             rows = np.nonzero(seg == k)[0]
-            ev = e[rows]
+            yield k, rows, e[rows]
+
+    def _point_values(self, t, event_times, event_segs, event_states) -> np.ndarray:
+        dyn = self._dyn
+        out = np.empty((t.size, self.output_count))
+        for k, rows, ev in self._by_segment(t, event_times, event_segs):
             lam = dyn.half_lam[k]
             z = event_states[ev][:, dyn.half_modes[k]] * np.exp((t[rows] - event_times[ev])[:, None] * lam)
             out[rows] = (z @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
@@ -560,12 +564,8 @@ class Engine:
         inner = event_times[(event_times > edges[0]) & (event_times < edges[-1])]
         cuts = np.union1d(edges, inner)
         starts, widths = cuts[:-1], np.diff(cuts)
-        e = self._locate(starts, event_times)
-        seg = event_segs[e]
         integral = np.empty((starts.size, self.output_count))
-        for k in np.unique(seg):
-            rows = np.nonzero(seg == k)[0]
-            ev = e[rows]
+        for k, rows, ev in self._by_segment(starts, event_times, event_segs):
             lam = dyn.half_lam[k]
             a = starts[rows] - event_times[ev]
             grow_a = np.exp(a[:, None] * lam)
