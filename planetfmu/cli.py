@@ -83,11 +83,16 @@ def _parser() -> argparse.ArgumentParser:
     config_option(p)
     run_options(p)
     p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
+    p.add_argument("--master", choices=("fmpy", "libcosim"), default="fmpy", help="co-simulation engine (default fmpy)")
 
     p = sub.add_parser("build-fmus", help="build PlanetaryGearbox.fmu and RingSensor.fmu")
     config_option(p)
     p.add_argument("--out", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="output folder (default build/fmus)")
     p.add_argument("--force", action="store_true", help="rebuild even if nothing changed")
+    p.add_argument("--system", action="store_true", help="also write OspSystemStructure_*.xml and PlanetaryChain_*.ssp")
+    p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE, metavar="HZ",
+                   help="communication rate the system files state (default 50000)")
+    p.add_argument("--no-antialias", action="store_true", help="system files set the gearbox's antialias to false")
 
     p = sub.add_parser("paper", help="reproduce the paper's figures and Table 3 through the FMUs")
     config_option(p)
@@ -146,18 +151,27 @@ def _simulate(args) -> None:
 
 
 def _cosim(args) -> None:
-    from .cosim import iter_cosimulation
-
-    _run_to_csv(args, iter_cosimulation, fmu_dir=args.fmu_dir)
+    if args.master == "libcosim":
+        from .cosim_libcosim import iter_libcosim as runner
+    else:
+        from .cosim import iter_cosimulation as runner
+    _run_to_csv(args, runner, fmu_dir=args.fmu_dir)
 
 
 def _build_fmus(args) -> None:
     from .fmu_build import build_fmus
+    from .system_structure import write_system_files
 
-    built = build_fmus(load_config(args.config), args.out, force=args.force)
+    gearset = load_config(args.config)
+    built = build_fmus(gearset, args.out, force=args.force)
     for path in (built.gearbox, built.sensor):
         state = "built" if path.stem in built.rebuilt else "up to date"
         print(f"{path} ({state})")
+    if args.system:
+        if not (math.isfinite(args.sample_rate) and args.sample_rate > 0):
+            raise InputError(f"--sample-rate must be a finite number > 0 Hz, got {args.sample_rate!r}")
+        for path in write_system_files(gearset, args.out, step_size=1 / args.sample_rate, antialias=not args.no_antialias):
+            print(path)
 
 
 def _parse_harmonics(text: str) -> list[int]:

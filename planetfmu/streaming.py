@@ -153,7 +153,9 @@ class GearboxStream:
             return StreamOutputs(self.engine.carrier_angle, self._carrier_speed(self.engine.input_speed), values)
         if self._step_size is None:
             self._begin_acquisition(step_size, input_speed, input_torque)
-        elif step_size != self._step_size:
+        elif abs(step_size - self._step_size) > 1e-9 * self._step_size:
+            # Masters that count time in integer nanoseconds (libcosim) round the
+            # step by an ulp; a real change of step size would break the filter.
             raise InputError(
                 f"step size must stay {self._step_size!r} s with anti-aliasing on (the filter is designed for it), "
                 f"got {step_size!r}"

@@ -1,0 +1,152 @@
+"""System descriptions of the FMU chain for other masters: OSP (libcosim) and SSP.
+
+For each coupling (``paper``: ``ring_acc_y`` to every ``v_i``; ``per-planet``:
+``v_i`` to ``v_i``; both: ``carrier_angle`` to ``carrier_angle``):
+
+* ``OspSystemStructure_<coupling>.xml``: the Open Simulation Platform's system
+  structure (libcosim), next to the FMUs it names, fixed-step algorithm;
+* ``PlanetaryChain_<coupling>.ssp``: an SSP package holding both FMUs, its
+  ``SystemStructure.ssd`` and the parameter set ``parameters.ssv`` (every
+  parameter of both FMUs, at the config's values, bound to the components).
+
+Connectors are declared on the components only (libcosim's SSP loader rejects
+system-level connectors) and the gearbox inputs are left out of the SSD
+(fmpy's SSP runner fails on an unconnected input; they keep their start
+values).  The sensor's outputs are declared as connectors so that fmpy's SSP
+runner records them.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+from xml.dom import minidom
+
+from .config import GearSet
+from .fmi_variables import VariableSpec, gearbox_variables, sensor_variables
+from .sensor import COUPLINGS
+
+__all__ = ["write_system_files", "connections", "SSD_NAMESPACES"]
+
+SSD_NAMESPACES = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+_OSP_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
+GEARBOX, SENSOR = "gearbox", "sensor"
+
+
+def connections(coupling: str, planets: int) -> list[tuple[str, str]]:
+    """(gearbox output, sensor input) pairs of a coupling."""
+    if coupling not in COUPLINGS:
+        raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
+    pairs = [("carrier_angle", "carrier_angle")]
+    for i in range(1, planets + 1):
+        pairs.append(("ring_acc_y" if coupling == "paper" else f"v_{i}", f"v_{i}"))
+    return pairs
+
+
+def _pretty(element: ET.Element) -> bytes:
+    return minidom.parseString(ET.tostring(element, encoding="utf-8")).toprettyxml(indent="  ", encoding="utf-8")
+
+
+def _osp_structure(coupling: str, planets: int, step_size: float, antialias: bool) -> bytes:
+    ET.register_namespace("", _OSP_NAMESPACE)
+    q = lambda tag: f"{{{_OSP_NAMESPACE}}}{tag}"  # noqa: E731
+    root = ET.Element(q("OspSystemStructure"), version="0.1")
+    ET.SubElement(root, q("StartTime")).text = "0.0"
+    ET.SubElement(root, q("BaseStepSize")).text = repr(step_size)
+    ET.SubElement(root, q("Algorithm")).text = "fixedStep"
+    simulators = ET.SubElement(root, q("Simulators"))
+    gearbox = ET.SubElement(simulators, q("Simulator"), name=GEARBOX, source="PlanetaryGearbox.fmu", stepSize=repr(step_size))
+    values = ET.SubElement(gearbox, q("InitialValues"))
+    value = ET.SubElement(values, q("InitialValue"), variable="antialias")
+    ET.SubElement(value, q("Boolean"), value="true" if antialias else "false")
+    ET.SubElement(simulators, q("Simulator"), name=SENSOR, source="RingSensor.fmu", stepSize=repr(step_size))
+    links = ET.SubElement(root, q("Connections"))
+    for source, target in connections(coupling, planets):
+        link = ET.SubElement(links, q("VariableConnection"))
+        ET.SubElement(link, q("Variable"), simulator=GEARBOX, name=source)
+        ET.SubElement(link, q("Variable"), simulator=SENSOR, name=target)
+    return _pretty(root)
+
+
+def _parameter_set(gearset: GearSet, antialias: bool) -> bytes:
+    ET.register_namespace("ssv", SSD_NAMESPACES["ssv"])
+    q = lambda tag: f"{{{SSD_NAMESPACES['ssv']}}}{tag}"  # noqa: E731
+    root = ET.Element(q("ParameterSet"), version="1.0", name="planetfmu")
+    parameters = ET.SubElement(root, q("Parameters"))
+
+    def add(component: str, spec: VariableSpec, value) -> None:
+        parameter = ET.SubElement(parameters, q("Parameter"), name=f"{component}.{spec.name}")
+        text = {"Real": repr(float(value)), "Integer": str(int(value)), "Boolean": "true" if value else "false"}
+        ET.SubElement(parameter, q(spec.type), value=text[spec.type])
+
+    for spec in gearbox_variables(gearset):
+        if spec.causality == "parameter":
+            add(GEARBOX, spec, antialias if spec.name == "antialias" else spec.start)
+    for spec in sensor_variables(gearset):
+        if spec.causality == "parameter":
+            add(SENSOR, spec, spec.start)
+    return _pretty(root)
+
+
+def _ssd(gearset: GearSet, coupling: str, step_size: float) -> bytes:
+    for prefix, uri in SSD_NAMESPACES.items():
+        ET.register_namespace(prefix, uri)
+    d = lambda tag: f"{{{SSD_NAMESPACES['ssd']}}}{tag}"  # noqa: E731
+    c = lambda tag: f"{{{SSD_NAMESPACES['ssc']}}}{tag}"  # noqa: E731
+    root = ET.Element(d("SystemStructureDescription"), version="1.0", name=f"PlanetaryChain_{coupling}")
+    system = ET.SubElement(root, d("System"), name="chain")
+    bindings = ET.SubElement(system, d("ParameterBindings"))
+    ET.SubElement(bindings, d("ParameterBinding"), source="resources/parameters.ssv")
+    elements = ET.SubElement(system, d("Elements"))
+    pairs = connections(coupling, gearset.geometry.planets)
+    used_outputs = sorted({source for source, _ in pairs})
+    for name, source, kinds in (
+        (GEARBOX, "resources/PlanetaryGearbox.fmu", [(n, "output") for n in used_outputs]),
+        (
+            SENSOR,
+            "resources/RingSensor.fmu",
+            [(target, "input") for _, target in pairs]
+            + [(name, "output") for name in ["signal"] + [f"mf_{i}" for i in range(1, gearset.geometry.planets + 1)]],
+        ),
+    ):
+        component = ET.SubElement(elements, d("Component"), name=name, source=source, type="application/x-fmu-sharedlibrary")
+        connectors = ET.SubElement(component, d("Connectors"))
+        for variable, kind in kinds:
+            connector = ET.SubElement(connectors, d("Connector"), name=variable, kind=kind)
+            ET.SubElement(connector, c("Real"))
+    links = ET.SubElement(system, d("Connections"))
+    for source, target in pairs:
+        ET.SubElement(links, d("Connection"), startElement=GEARBOX, startConnector=source, endElement=SENSOR, endConnector=target)
+    experiment = ET.SubElement(root, d("DefaultExperiment"), startTime="0.0")
+    experiment.set("stopTime", repr(1.0))
+    return _pretty(root)
+
+
+def write_system_files(
+    gearset: GearSet, fmu_dir: str | Path, *, step_size: float = 2e-5, antialias: bool = False
+) -> list[Path]:
+    """Write the OSP structures and SSP packages of both couplings into ``fmu_dir``.
+
+    ``fmu_dir`` must hold PlanetaryGearbox.fmu and RingSensor.fmu (see
+    :func:`planetfmu.fmu_build.build_fmus`).  ``step_size`` (s) is the
+    communication step the descriptions state; ``antialias`` the gearbox's
+    acquisition setting.  Returns the written paths.
+    """
+    fmu_dir = Path(fmu_dir)
+    written = []
+    for coupling in COUPLINGS:
+        osp = fmu_dir / f"OspSystemStructure_{coupling}.xml"
+        osp.write_bytes(_osp_structure(coupling, gearset.geometry.planets, step_size, antialias))
+        ssp = fmu_dir / f"PlanetaryChain_{coupling}.ssp"
+        with zipfile.ZipFile(ssp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("SystemStructure.ssd", _ssd(gearset, coupling, step_size))
+            archive.writestr("resources/parameters.ssv", _parameter_set(gearset, antialias))
+            archive.write(fmu_dir / "PlanetaryGearbox.fmu", "resources/PlanetaryGearbox.fmu")
+            archive.write(fmu_dir / "RingSensor.fmu", "resources/RingSensor.fmu")
+        written += [osp, ssp]
+    return written
