@@ -71,6 +71,6 @@ class PlanetaryGearbox(Fmi2Slave):
     def _publish(self, out):
         self.carrier_angle = out.carrier_angle
         self.carrier_speed = out.carrier_speed
-        self.mesh_frequency = self._base.geometry.ring_teeth * out.carrier_speed / math.tau
+        self.mesh_frequency = self._stream.gearset.geometry.ring_teeth * out.carrier_speed / math.tau
         for name, value in zip(self._outputs[3:], out.values.tolist()):
             setattr(self, name, value)

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import load_config
+from .config import _RPM, load_config
+from .cosim import FmuError
 from .csv_io import read_columns_csv, write_record_csv, write_rows_csv
 from .errors import ConfigError, InputError
 from .fmu_build import DEFAULT_FMU_DIR
@@ -28,8 +29,6 @@ from .simulation import DEFAULT_SAMPLE_RATE, iter_simulation, record_length
 from .spectrum import LINE_COLUMNS, amplitude_spectrum, lines_to_rows, sideband_lines
 
 __all__ = ["main", "main_exit"]
-
-_RPM = 2 * math.pi / 60
 
 
 class UsageError(Exception):
@@ -253,6 +252,13 @@ def main(argv: list[str] | None = None) -> int:
         _COMMANDS[args.command](args)
     except (UsageError, ConfigError, InputError) as error:
         print(f"planetfmu: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a folder or file the user named cannot be used
+        where = f" {error.filename!r}" if getattr(error, "filename", None) else ""
+        print(f"planetfmu: error: cannot use{where}: {error.strerror or error}", file=sys.stderr)
+        return 2
+    except FmuError as error:  # an FMU call failed; the message holds the FMU's log
+        print(f"planetfmu: error: {error}".replace("\n", " "), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("planetfmu: interrupted", file=sys.stderr)

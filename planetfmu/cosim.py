@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import GearSet
+from .engine import output_names
 from .errors import InputError
 from .fmi_variables import gearbox_variables, sensor_variables, WINDOW_CODES
 from .fmu_build import DEFAULT_FMU_DIR, build_fmus
@@ -112,10 +113,11 @@ class FmuInstance:
         """Call an FMI function; failures raise FmuError with the FMU's log."""
         from fmpy.fmi1 import FMICallException
 
+        logged = len(self.log)
         try:
             return function(*args)
         except FMICallException as error:
-            detail = "; ".join(self.log[-3:]) or "no message logged"
+            detail = "; ".join(self.log[logged:]) or "no message logged"
             raise FmuError(f"{self.path.name}: {error} {detail}") from None
 
     def close(self) -> None:
@@ -152,7 +154,8 @@ def iter_cosimulation(
 ) -> Iterator[Record]:
     """Co-simulate the two FMUs with fmpy and yield the record in chunks.
 
-    Options as :func:`planetfmu.simulation.iter_simulation`; ``fmu_dir`` is
+    Options as :func:`planetfmu.simulation.iter_simulation` (the FMUs always
+    start on the periodic steady state, so there is no ``start``); ``fmu_dir`` is
     where the FMUs are built (only if their sources or gear set changed);
     ``fmus`` (gearbox, sensor) runs other FMUs with the same variables instead.
 
@@ -180,11 +183,7 @@ def iter_cosimulation(
         gb_params["antialias"] = bool(antialias)
         se_params = _parameters(sensor_variables(gearset))
         se_params["window"] = WINDOW_CODES[gearset.sensor.window]
-        channel_names = ["ring_acc_x", "ring_acc_y"]
-        channel_names += [f"sun_mesh_force_{i}" for i in range(1, n + 1)]
-        channel_names += [f"ring_mesh_force_{i}" for i in range(1, n + 1)]
-        channel_names += [f"v_{i}" for i in range(1, n + 1)]
-        gb_out = gearbox.refs(["carrier_angle"] + channel_names)
+        gb_out = gearbox.refs(["carrier_angle"] + output_names(n))
         gb_in = gearbox.refs(["input_speed", "input_torque"])
         se_in = sensor.refs(["carrier_angle"] + [f"v_{i}" for i in range(1, n + 1)])
         se_out = sensor.refs(["signal"] + [f"mf_{i}" for i in range(1, n + 1)])

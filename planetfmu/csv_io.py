@@ -25,17 +25,23 @@ def write_record_csv(path: str | Path, chunks: Iterable[Record]) -> int:
     path = Path(path)
     rows = 0
     try:
-        with path.open("w", encoding="utf-8", newline="") as handle:
-            header_written = False
-            for chunk in chunks:
-                columns = chunk.columns()
-                if not header_written:
-                    handle.write(",".join(columns) + "\n")
-                    header_written = True
-                np.savetxt(handle, np.column_stack(list(columns.values())), fmt=_FORMAT, delimiter=",")
-                rows += chunk.time.size
+        handle = path.open("w", encoding="utf-8", newline="")
     except OSError as error:
         raise InputError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+    try:
+        with handle:
+            for chunk in chunks:  # errors of the run itself propagate as they are
+                columns = chunk.columns()
+                try:
+                    if rows == 0:
+                        handle.write(",".join(columns) + "\n")
+                    np.savetxt(handle, np.column_stack(list(columns.values())), fmt=_FORMAT, delimiter=",")
+                except OSError as error:
+                    raise InputError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+                rows += chunk.time.size
+    except BaseException:
+        path.unlink(missing_ok=True)  # no half-written record left behind
+        raise
     return rows
 
 

@@ -6,7 +6,7 @@ eigendecomposition of A_k: in modal coordinates z of segment k,
 z(t) = exp(lambda_k*t) * z(0).  At a switching instant the state is carried
 over continuously into the modal coordinates of the next segment.  Switching
 instants are computed from the mesh phase, so none is missed or shifted, and
-the extremely stiff ring support (an overdamped pole near -1e9 1/s) is
+the extremely stiff ring support (an overdamped pole near -1.5e9 1/s) is
 integrated exactly instead of ringing or forcing tiny steps.
 
 The mesh phase is integrated from the speed, which (like the torque) is held
@@ -19,7 +19,7 @@ state lives in the M-orthogonal complement of the rigid-body mode.  The speed
 is prescribed kinematically and the balanced static load does no work on the
 rigid rotation.  At zero speed the constraint is exact (elastic modes are
 M-orthogonal to it); at speed it drops the gyroscopic and centripetal coupling
-into the rigid rotation, of relative order Omega^2*m_p/k (about 1e-5 here),
+into the rigid rotation, of relative order Omega^2*m_p/k (about 4e-6 here),
 which in the unconstrained rotating-frame linearisation makes the rigid
 rotation slowly unstable (a growth rate of order Omega).
 """
@@ -27,6 +27,7 @@ rotation slowly unstable (a growth rate of order Omega).
 from __future__ import annotations
 
 import math
+import numbers
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -47,6 +48,7 @@ START_STATES = ("periodic", "static", "rest")
 _RIGID_FRACTION = 1e-12
 _CACHE_SIZE = 16
 _STEP_CACHE_SIZE = 256
+_MAX_CYCLES_PER_CALL = 1024  # one advance() handles at most this many mesh cycles at once
 
 
 def output_names(planets: int) -> list[str]:
@@ -228,6 +230,14 @@ class Engine:
             if np.abs(rigid[central_xy]).max() > 1e-6 * np.abs(rigid).max():
                 raise ConfigError(
                     ["the gear set can translate freely: give the ring, sun or carrier a bearing_stiffness > 0"]
+                )
+            work = np.abs(rigid.T @ model.load_per_torque) * np.linalg.norm(rigid, axis=0)
+            if work.max() > 1e-9 * np.linalg.norm(model.load_per_torque) * np.abs(rigid).max():
+                raise ConfigError(
+                    [
+                        "the input torque drives a free rotation (nothing reacts it): give the ring a "
+                        "torsional_stiffness > 0 (only the sun and carrier may turn freely)"
+                    ]
                 )
             basis = _constraint_basis(rigid.T @ model.mass)
         else:
@@ -519,6 +529,9 @@ class Engine:
         if sample_times is not None and mean_edges is not None:
             raise InputError("give either sample_times or mean_edges, not both")
         self._change_inputs(speed, torque)
+        cycles = self._dyn.mesh_frequency * duration
+        if cycles > _MAX_CYCLES_PER_CALL:
+            return self._advance_in_pieces(duration, math.ceil(cycles / _MAX_CYCLES_PER_CALL), sample_times, mean_edges)
         event_times, event_segs, event_cycles, event_states = self._events(duration)
         result = None
         if sample_times is not None:
@@ -537,6 +550,34 @@ class Engine:
         self._phase_sum = _compensated_add(self._phase_sum, self._dyn.mesh_frequency * duration)
         self._time_sum = _compensated_add(self._time_sum, duration)
         return result
+
+    def _advance_in_pieces(self, duration: float, pieces: int, sample_times, mean_edges) -> Samples | None:
+        """Long calls in pieces of at most _MAX_CYCLES_PER_CALL mesh cycles, so memory stays bounded."""
+        if mean_edges is not None:
+            edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+            # Cut only at interval edges, so that every mean stays in one piece.
+            wanted = np.arange(1, pieces) * (duration / pieces)
+            cuts = np.unique(np.concatenate([[0.0], edges[np.minimum(np.searchsorted(edges, wanted), edges.size - 1)], [duration]]))
+        else:
+            cuts = np.arange(pieces + 1) * (duration / pieces)
+            cuts[-1] = duration
+            times = None if sample_times is None else _check_times("sample_times", sample_times, duration, strict=False)
+        parts = []
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            if mean_edges is not None:
+                inside = edges[(edges >= a) & (edges <= b)] - a
+                part = self.advance(b - a, mean_edges=np.minimum(inside, b - a)) if inside.size >= 2 else self.advance(b - a)
+            elif times is not None:
+                last = b == duration
+                inside = times[(times >= a) & ((times <= b) if last else (times < b))] - a
+                part = self.advance(b - a, sample_times=np.minimum(inside, b - a)) if inside.size else self.advance(b - a)
+            else:
+                part = self.advance(b - a)
+            if part is not None:
+                parts.append(part)
+        if not parts:
+            return None
+        return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
 
     def _angles(self, t: np.ndarray) -> np.ndarray:
         phase = self.phase + self._dyn.mesh_frequency * t
@@ -593,8 +634,9 @@ class Engine:
         InputError
             For a negative or non-finite step or invalid inputs.
         """
-        if not (duration >= 0 and math.isfinite(duration)):
-            raise InputError(f"duration must be a finite number >= 0 s, got {duration!r}")
+        _check_finite("duration", duration)
+        if duration < 0:
+            raise InputError(f"duration must be >= 0 s, got {duration!r}")
         if input_speed != self._speed or input_torque != self._torque:
             _check_inputs(input_speed, input_torque)
             self._change_inputs(float(input_speed), float(input_torque))
@@ -637,6 +679,10 @@ class Engine:
         acquisition one communication step at a time; rows are intervals,
         columns as :func:`output_names`.
         """
+        if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
+            raise InputError(f"intervals must be an integer >= 1, got {intervals!r}")
+        if not (duration > 0 and math.isfinite(duration)):
+            raise InputError(f"duration must be a finite number > 0 s, got {duration!r}")
         if input_speed != self._speed or input_torque != self._torque:
             _check_inputs(input_speed, input_torque)
             self._change_inputs(float(input_speed), float(input_torque))
@@ -645,8 +691,6 @@ class Engine:
         S = self.schedule.segments
         k_next, c_next = (k + 1, self._cycle) if k + 1 < S else (0, self._cycle + 1)
         crosses = f > 0 and self._segment_start(c_next, k_next) <= self.phase + f * duration
-        if not (duration > 0 and math.isfinite(duration)):
-            raise InputError(f"duration must be a finite number > 0 s, got {duration!r}")
         if crosses:
             return self._crossing_step_means(duration, intervals)
         key = (k, duration, intervals)
@@ -728,7 +772,7 @@ def _constraint_basis(constraint: np.ndarray) -> np.ndarray:
 
 
 def _check_finite(name: str, value) -> None:
-    if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
         raise InputError(f"{name} must be a finite number, got {value!r}")
 
 
@@ -749,7 +793,8 @@ def _check_times(name: str, times, duration: float, *, strict: bool) -> np.ndarr
         raise InputError(f"{name} must be finite")
     if t[0] < 0 or t[-1] > duration * (1 + 1e-12):
         raise InputError(f"{name} must lie in [0, duration] = [0, {duration!r}] s")
+    t = np.minimum(t, duration)  # forgive the last ulp of a computed end time
     steps = np.diff(t)
     if np.any(steps <= 0 if strict else steps < 0):
         raise InputError(f"{name} must be {'increasing' if strict else 'non-decreasing'}")
-    return np.minimum(t, duration)
+    return t

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -110,12 +111,13 @@ class InputSchedule:
                 f"input file {str(path)!r}: columns after 'time' must be one or both of "
                 f"{', '.join(INPUT_COLUMNS)}, got {', '.join(header[1:]) or 'none'}"
             )
+        for number, row in enumerate(rows[1:], start=2):
+            if len(row) != len(header):
+                raise InputError(f"input file {str(path)!r}: row {number} has {len(row)} values, the header {len(header)}")
         try:
             data = np.array([[float(cell) for cell in row] for row in rows[1:]])
         except ValueError as error:
             raise InputError(f"input file {str(path)!r}: {error}") from None
-        if data.ndim != 2 or data.shape[1] != len(header):
-            raise InputError(f"input file {str(path)!r}: every row needs {len(header)} values")
         columns = dict(zip(header, data.T))
         n = data.shape[0]
         speed = columns.get("input_speed", np.full(n, defaults.operation.input_speed))
@@ -139,6 +141,6 @@ class InputSchedule:
 
 def check_positive(name: str, value) -> float:
     """``value`` as a float, or InputError if it is not a finite number > 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
         raise InputError(f"{name} must be a finite number > 0, got {value!r}")
     return float(value)

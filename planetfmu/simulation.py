@@ -7,7 +7,8 @@ Sampling: output instants are t_k = k/fs, k = 0..K-1 (computed as k/fs, never
 by repeated addition).  Inputs are sampled at t_k and held over [t_k, t_k+1/fs)
 (see :mod:`planetfmu.inputs`).  With ``antialias`` (default) every engine
 channel goes through :mod:`planetfmu.acquisition`; otherwise it is point
-sampled at t_k, as the value at the end of the step [t_{k-1}, t_k].  The
+sampled at t_k, as the value at the end of the step [t_{k-1}, t_k] (a sample
+exactly at a switching instant takes the stiffness that starts there).  The
 carrier angle is exact at t_k, and the transducer model
 (:mod:`planetfmu.sensor`) combines the sampled channels at t_k.
 """
@@ -125,7 +126,13 @@ def record_length(
         duration = revolutions / f_carrier
     else:
         duration = check_positive("duration", duration)
-    return max(int(round(duration * sample_rate)), 2)
+    samples = int(round(duration * sample_rate))
+    if samples < 2:
+        raise InputError(
+            f"the record would hold {samples} sample(s): duration x sample_rate must be at least 2 "
+            f"(duration {duration:g} s, sample_rate {sample_rate:g} Hz)"
+        )
+    return samples
 
 
 def simulate(gearset: GearSet, **options) -> Record:
@@ -293,6 +300,8 @@ class _Run:
             angles.append(s0.carrier_angle)
             values.append(s0.values)
             first, count = 1, count - 1
+            if count == 0:
+                return np.concatenate(angles), np.concatenate(values)
         # Sample k is the end of step k-1.
         steps = np.arange(first - 1, first - 1 + count)
         for step0, n_steps, s, q in self._runs(steps):

@@ -47,7 +47,7 @@ class Spectrum:
     resolution: float
 
     def amplitude_at(self, frequency: float) -> float:
-        """Largest amplitude within half a bin of ``frequency`` (Hz)."""
+        """Amplitude of the bin nearest to ``frequency`` (Hz); NaN outside the spectrum."""
         index = int(round(frequency / self.resolution))
         if not 0 <= index < self.amplitude.size:
             return float("nan")

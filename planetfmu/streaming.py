@@ -14,7 +14,9 @@ On the first step the stream learns h and fills the filter from the settled
 state 2*D steps earlier (inputs held at their first values), so every output
 is valid.  A master that labels the outputs after step k with
 t_k + h - D*h, and runs D steps past its end, gets exactly the batch record
-of :func:`planetfmu.simulation.simulate`.
+of :func:`planetfmu.simulation.simulate` (for the default periodic start: a
+``static`` or ``rest`` start state applies where each path's engine starts,
+2*D steps before t = 0 here, D steps before in the batch record).
 """
 
 from __future__ import annotations

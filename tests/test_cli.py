@@ -76,6 +76,9 @@ def test_simulate_with_input_file(capsys, tmp_path):
         (["sidebands", "x.csv", "--harmonics", "1,a"], "--harmonics must be comma-separated integers"),
         (["modes", "--speed-rpm", "-5"], "--speed-rpm must be a finite number >= 0"),
         (["frobnicate"], "invalid choice"),
+        (["simulate", "--duration", "0.001", "--sample-rate", "1", "--out", "x.csv"], "at least 2"),
+        (["build-fmus", "--out", "x.csv"], "cannot use"),
+        (["paper", "--library", "--out", "x.csv"], "cannot use"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, monkeypatch, args, fragment):

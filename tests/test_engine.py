@@ -47,17 +47,19 @@ def test_matches_independent_expm_reference(paper_gearset, reference_case):
 
 def test_rigid_body_constraint_is_a_small_approximation(paper_gearset, reference_case):
     # The full model (with the free rigid rotation) differs only by the dropped
-    # gyroscopic/centripetal coupling into that rotation, relative order
-    # Omega^2*m_p/k (about 1e-5 here): allow 1e-3.
+    # gyroscopic/centripetal coupling into that rotation, of relative order
+    # Omega^2*m_p/k ~ 4e-6 on the loads; over these 4 ms it shows as ~4e-8.
     engine, q0, dq0, phase0, times, values = reference_case
     full = reference_outputs(paper_gearset, q0, dq0, phase0, times)
-    assert rel_rms(values[:, 1], full[:, 1]) < 1e-3
-    assert rel_rms(values[:, 2:], full[:, 2:]) < 1e-3
+    for channel in range(values.shape[1]):
+        assert rel_rms(values[:, channel], full[:, channel]) < 1e-6, channel
 
 
 def test_refinement_50_vs_200_khz(paper_gearset):
     # Issue 2 item 5: the same run point-sampled at 50 kHz and 200 kHz agrees at
-    # common instants to 1e-6 relative RMS.
+    # common instants to 1e-6 relative RMS.  The engine is exact, so this guards
+    # the sampling bookkeeping (what lands in which segment), not a truncation
+    # error; the independent expm reference above checks the integration.
     duration = 0.02
     coarse = Engine(paper_gearset).advance(duration, sample_times=np.arange(1, 1001) / 50e3)
     fine = Engine(paper_gearset).advance(duration, sample_times=np.arange(1, 4001) / 200e3)
@@ -214,7 +216,6 @@ def test_bad_inputs_raise_input_error(paper_gearset, kwargs, fragment):
     engine = Engine(paper_gearset)
     with pytest.raises(InputError, match=fragment):
         engine.advance(**kwargs)
-    assert isinstance(InputError("x"), ValueError)
 
 
 def test_free_translation_is_rejected(paper_gearset):
@@ -229,3 +230,41 @@ def test_free_translation_is_rejected(paper_gearset):
     )
     with pytest.raises(ConfigError, match="translate freely"):
         Engine(free)
+
+
+def test_sample_on_a_switching_instant_takes_the_new_stiffness(paper_gearset):
+    # Convention: segments are [start, end), so a sample exactly at a switching
+    # instant sees the stiffness that starts there (mesh forces jump, state does not).
+    engine = Engine(paper_gearset)
+    f = engine.dynamics(paper_gearset.operation.input_speed).mesh_frequency
+    switch = (1.0 + engine.schedule.boundaries[3]) / f  # a switching instant in cycle 1
+    at, after, before = switch, switch + 1e-12, switch - 1e-12
+    values = engine.advance(switch + 1e-6, sample_times=[before, at, after]).values
+    jump = np.abs(values[2, 2:10] - values[0, 2:10]).max()
+    assert jump > 1.0  # N: a stiffness switch moves at least one mesh force visibly
+    assert values[1, 2:10] == pytest.approx(values[2, 2:10], abs=1e-6 * jump)
+
+
+def test_long_calls_keep_memory_bounded(paper_gearset):
+    import tracemalloc
+
+    tracemalloc.start()
+    Engine(paper_gearset).advance(10.0)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 100e6  # bytes; unbounded, 10 s of events would take about 240 MB
+
+
+@pytest.mark.parametrize("intervals", [0, -1, 2.5, True])
+def test_step_means_rejects_bad_interval_counts(paper_gearset, intervals):
+    with pytest.raises(InputError, match="intervals must be an integer >= 1"):
+        Engine(paper_gearset).step_means(2e-5, 228.7, 150.0, intervals)
+
+
+def test_free_ring_is_rejected(paper_gearset):
+    from planetfmu.config import Body
+    from planetfmu.errors import ConfigError
+
+    free_ring = dataclasses.replace(paper_gearset, ring=Body(mass=2.94, torsional_stiffness=0.0))
+    with pytest.raises(ConfigError, match="drives a free rotation"):
+        Engine(free_ring)

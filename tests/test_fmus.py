@@ -90,8 +90,9 @@ def test_fmpy_simulate_fmu_matches_the_library(fmu_dir):
         start_values={"input_torque": 150.0},
     )
     library = simulate(gs, duration=0.01 + 2e-5, antialias=False)
-    n = min(result.size, library.time.size)
-    assert result["time"][:n] == pytest.approx(library.time[:n], abs=1e-12)
+    assert result.size == library.time.size
+    n = result.size
+    assert result["time"] == pytest.approx(library.time, abs=1e-12)
     assert rel_rms(result["ring_acc_y"][:n], library.ring_acc_y[:n]) < 1e-9
     assert rel_rms(result["v_3"][:n], library.v[:n, 2]) < 1e-9
     assert result["mesh_frequency"][-1] == pytest.approx(kinematics(gs).mesh_frequency_hz, rel=1e-12)

@@ -46,3 +46,6 @@ def test_table3_rows_match_the_paper(paper_run):
     for row in rows:
         if row["paper_frequency_hz"]:
             assert float(row["simulated_frequency_hz"]) == pytest.approx(float(row["paper_frequency_hz"]), abs=1.0)
+            if float(row["paper_frequency_hz"]) > 2500:
+                # The 3000 Hz family is present in the paper coupling (within 60 dB).
+                assert float(row["paper_coupling_level_db"]) > -60, row

@@ -79,3 +79,17 @@ def test_any_transducer_angle_rotates_the_pattern():
     turned = dataclasses.replace(base, angle=base.angle + 0.7)
     theta = np.linspace(0, 6, 50)
     assert modulation_functions(theta + 0.7, 3, turned) == pytest.approx(modulation_functions(theta, 3, base))
+
+
+@pytest.mark.parametrize("window", ["distance", "hann"])
+def test_scalar_transducer_equals_the_array_form(window):
+    from planetfmu.sensor import transducer_sample
+
+    sensor = Sensor(window=window, hann_alpha=0.9, hann_beta=0.7, angle=1.1)
+    rng = np.random.default_rng(3)
+    for angle in rng.uniform(-10, 10, 20):
+        v = rng.normal(size=4)
+        signal, mf = transducer_sample(float(angle), list(v), sensor)
+        mf_array = modulation_functions(np.array([angle]), 4, sensor)
+        assert mf == pytest.approx(mf_array[0].tolist(), rel=1e-14)
+        assert signal == pytest.approx(sensor_signal(mf_array, v[None], sensor)[0], rel=1e-12, abs=1e-12)

@@ -57,10 +57,15 @@ def test_paper_coupling_lines_only_at_multiples_of_n(paper_gearset, records, har
         assert line.level_db > -60, line
 
 
-def test_table3_frequencies_around_3000_hz(paper_gearset, records):
+def test_table3_lines_around_3000_hz(paper_gearset, records):
+    # The lines of Table 3 are really in the simulated spectrum: each within
+    # 60 dB of the strongest line (measured: 0, -22, -37, -50 dB).
     lines = lines_of(paper_gearset, records["paper", True], harmonics=(3,))
-    family = sorted(l.frequency_hz for l in lines if l.order in (0, 4, -4, 8, -8, 12, -12))
-    assert family == pytest.approx(TABLE3_AROUND_3000, abs=1.0)  # paper rounds to 1 Hz
+    family = sorted((l for l in lines if l.order in (0, 4, -4, 8, -8, 12, -12)), key=lambda l: l.frequency_hz)
+    assert [l.frequency_hz for l in family] == pytest.approx(TABLE3_AROUND_3000, abs=1.0)  # paper rounds to 1 Hz
+    assert all(l.level_db > -60 for l in family)
+    others = [l for l in lines if l.order % 4]
+    assert max(l.level_db for l in others) < min(l.level_db for l in family) - 40
 
 
 def test_second_mesh_harmonic_does_not_reach_the_ring(paper_gearset, records):

@@ -26,10 +26,10 @@ def test_sample_instants_are_k_over_fs(paper_gearset):
     assert record.carrier_angle == pytest.approx(omega_c * record.time, rel=1e-12, abs=1e-15)
 
 
-@pytest.mark.parametrize("antialias", [True, False])
-def test_chunking_does_not_change_the_record(paper_gearset, antialias):
-    one = simulate(paper_gearset, duration=0.02, antialias=antialias, chunk_samples=100000)
-    many = simulate(paper_gearset, duration=0.02, antialias=antialias, chunk_samples=137)
+@pytest.mark.parametrize("antialias, chunk", [(True, 137), (False, 137), (True, 1), (False, 1)])
+def test_chunking_does_not_change_the_record(paper_gearset, antialias, chunk):
+    one = simulate(paper_gearset, duration=0.004, antialias=antialias, chunk_samples=100000)
+    many = simulate(paper_gearset, duration=0.004, antialias=antialias, chunk_samples=chunk)
     for name, column in one.columns().items():
         assert many.columns()[name] == pytest.approx(column, rel=1e-10, abs=1e-12), name
 

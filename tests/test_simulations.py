@@ -51,7 +51,10 @@ def test_torque_step(fmu_dir):
 def test_run_up(fmu_dir):
     result = load("run_up").run(start_rpm=1500, end_rpm=1600, duration=0.02, hold=5e-3, fmu_dir=fmu_dir)
     recorded, commanded = result["recorded_carrier_speed"][2:-2], result["commanded_carrier_speed"][2:-2]
-    steady = np.abs(np.diff(commanded, prepend=commanded[0])) == 0
-    assert recorded[steady] == pytest.approx(commanded[steady], rel=1e-3)
+    # np.gradient mixes the samples on both sides: keep only samples whose
+    # neighbours share their commanded speed.
+    change = np.abs(np.diff(commanded)) > 0
+    steady = ~(np.append(change, False) | np.insert(change, 0, False))
+    assert recorded[steady] == pytest.approx(commanded[steady], rel=1e-9)
     gs = GearSet()
     assert commanded[-1] > commanded[0] and commanded[0] == pytest.approx(carrier_speed(gs, 1500 * np.pi / 30), rel=1e-9)
