@@ -61,6 +61,8 @@ class PlanetaryGearbox(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         try:
+            if not step_size > 0:
+                raise errors.InputError(f"the communication step size must be > 0 s, got {step_size!r}")
             out = self._stream.step(step_size, self.input_speed, self.input_torque)
         except errors.InputError as error:
             self.log(f"PlanetaryGearbox at t = {current_time!r} s: {error}", Fmi2Status.error)

@@ -5,6 +5,7 @@ mf_1..mf_N (1/m), computed from the inputs of the same instant.
 """
 
 import importlib
+import math
 
 import pythonfmu
 from pythonfmu import Fmi2Slave
@@ -41,6 +42,13 @@ class RingSensor(Fmi2Slave):
         self._sensor = fmi.sensor_from_parameters(fmi.parameter_values(self, self._specs))
 
     def do_step(self, current_time, step_size):
+        if not step_size > 0:
+            self.log(f"RingSensor at t = {current_time!r} s: the communication step size must be > 0 s, got {step_size!r}", Fmi2Status.error)
+            return False
+        bad = [name for name in ["carrier_angle"] + self._inputs if not math.isfinite(getattr(self, name))]
+        if bad:
+            self.log(f"RingSensor at t = {current_time!r} s: input {bad[0]} must be finite, got {getattr(self, bad[0])!r}", Fmi2Status.error)
+            return False
         self._update()
         return True
 

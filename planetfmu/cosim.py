@@ -48,15 +48,19 @@ class FmuInstance:
     path : Path
         The .fmu file.
     instance_name : str
+    unzipped : Path, optional
+        An existing extraction of ``path`` to share (kept on close); by
+        default the FMU is extracted into a temporary folder removed on close.
     """
 
-    def __init__(self, path: Path, instance_name: str):
+    def __init__(self, path: Path, instance_name: str, unzipped: Path | None = None):
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
         self.path = Path(path)
         self.description = read_model_description(str(self.path))
-        self._unzipped = extract(str(self.path), tempfile.mkdtemp(prefix="planetfmu_fmu_"))
+        self._owns_folder = unzipped is None
+        self._unzipped = str(unzipped) if unzipped else extract(str(self.path), tempfile.mkdtemp(prefix="planetfmu_fmu_"))
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.log: list[str] = []
         self.fmu = FMU2Slave(
@@ -126,7 +130,8 @@ class FmuInstance:
         except Exception:  # already failed or not initialised: freeing is what matters
             pass
         self.fmu.freeInstance()
-        shutil.rmtree(self._unzipped, ignore_errors=True)
+        if self._owns_folder:
+            shutil.rmtree(self._unzipped, ignore_errors=True)
 
 
 def _parameters(specs) -> dict:

@@ -113,6 +113,11 @@ class _SpeedDynamics:
             H, h = engine._output_map(sched.segment_stiffness[k], A)
             out_modal[k] = H @ V[k]
             out_eq[k] = H @ xeq[k] + h
+        if lam.real.max() > 0:
+            raise InputError(
+                f"input_speed must stay below the speed where centripetal softening makes the model "
+                f"unstable; {input_speed:g} rad/s (carrier {self.carrier_speed:g} rad/s) is beyond it"
+            )
         self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
         self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
         self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step

@@ -16,6 +16,7 @@ built (it sets the variable list).
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +24,7 @@ from typing import Any
 
 from .config import Body, Damping, GearSet, Geometry, Mesh, Sensor, gearset_from_dict, gearset_to_dict
 from .engine import output_names
+from .errors import ConfigError
 
 __all__ = [
     "VariableSpec",
@@ -193,6 +195,32 @@ def sensor_variables(gearset: GearSet) -> list[VariableSpec]:
     return specs
 
 
+_SCHEMA_TO_FMU = [
+    (re.compile(r"\bgearset\.(\w+)"), r"\1"),
+    (re.compile(r"\bmesh\.(sun_planet|ring_planet)\.(\w+)"), r"mesh_\1_\2"),
+    (re.compile(r"\b(sun|planet|ring|carrier|damping)\.(\w+)"), r"\1_\2"),
+    (re.compile(r"\bsensor\.angle\b"), "sensor_angle"),
+    (re.compile(r"\bsensor\.(\w+)"), r"\1"),
+]
+
+
+def fmu_problem_names(problems) -> list[str]:
+    """Rewrite TOML-schema names in problems ("sun.mass") as FMU variable names ("sun_mass")."""
+    out = []
+    for problem in problems:
+        for pattern, replacement in _SCHEMA_TO_FMU:
+            problem = pattern.sub(replacement, problem)
+        out.append(problem)
+    return out
+
+
+def _validated(build):
+    try:
+        return build()
+    except ConfigError as error:
+        raise ConfigError(fmu_problem_names(error.problems)) from None
+
+
 def gearset_from_parameters(values: Mapping[str, Any], base: GearSet) -> GearSet:
     """The gear set described by gearbox parameter ``values`` (SI), sensor and operation from ``base``.
 
@@ -218,7 +246,9 @@ def gearset_from_parameters(values: Mapping[str, Any], base: GearSet) -> GearSet
         for mesh in ("sun_planet", "ring_planet")
     }
     damping = Damping(**{field: float(values[f"damping_{field}"]) for field in _DAMPING_FIELDS})
-    return GearSet(geometry=geometry, damping=damping, operation=base.operation, sensor=base.sensor, **bodies, **meshes)
+    return _validated(
+        lambda: GearSet(geometry=geometry, damping=damping, operation=base.operation, sensor=base.sensor, **bodies, **meshes)
+    )
 
 
 def sensor_from_parameters(values: Mapping[str, Any]) -> Sensor:
@@ -239,7 +269,7 @@ def sensor_from_parameters(values: Mapping[str, Any]) -> Sensor:
         hann_alpha=float(values["hann_alpha"]),
         hann_beta=float(values["hann_beta"]),
     )
-    GearSet(sensor=sensor)  # validates the sensor's rules
+    _validated(lambda: GearSet(sensor=sensor))  # validates the sensor's rules
     return sensor
 
 
