@@ -45,6 +45,10 @@ class PlanetaryGearbox(Fmi2Slave):
             self.log(f"PlanetaryGearbox: {error}", Fmi2Status.error)
             raise
 
+    def terminate(self):
+        # pythonfmu 0.7 does not release a freed instance; let go of the engine here.
+        self._stream = None
+
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
         state["_stream"] = None if self._stream is None else self._stream.get_state()
