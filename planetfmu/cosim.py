@@ -30,8 +30,7 @@ from .errors import InputError
 from .fmi_variables import gearbox_variables, sensor_variables, WINDOW_CODES
 from .fmu_build import DEFAULT_FMU_DIR, build_fmus
 from .inputs import InputSchedule
-from .sensor import COUPLINGS
-from .simulation import DEFAULT_SAMPLE_RATE, Record, record_length
+from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run
 
 __all__ = ["cosimulate", "iter_cosimulation", "FmuError", "FmuInstance"]
 
@@ -171,11 +170,10 @@ def iter_cosimulation(
     FmuError
         If an FMU call fails (with the FMU's logged message).
     """
-    if coupling not in COUPLINGS:
-        raise InputError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
-    inputs = inputs or InputSchedule.from_gearset(gearset)
-    total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
-    fs = float(sample_rate)
+    inputs, total, fs = prepare_run(
+        gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
+        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
+    )
     gearbox_path, sensor_path = fmus if fmus is not None else _built(gearset, fmu_dir)
     n = gearset.geometry.planets
     gearbox = FmuInstance(gearbox_path, "gearbox")
@@ -252,19 +250,10 @@ def _built(gearset: GearSet, fmu_dir) -> tuple[Path, Path]:
 
 
 def _record(rows, first, fs, n, speeds, torques) -> Record:
+    # Row layout: carrier_angle, the engine channels (output_names), signal, mf_1..mf_N.
     data = np.array(rows)
-    count = data.shape[0]
-    index = first + np.arange(count)
-    return Record(
-        time=index / fs,
-        signal=data[:, 3 + 3 * n],
-        ring_acc_x=data[:, 1],
-        ring_acc_y=data[:, 2],
-        carrier_angle=data[:, 0],
-        v=data[:, 3 + 2 * n : 3 + 3 * n],
-        mf=data[:, 4 + 3 * n : 4 + 4 * n],
-        sun_mesh_force=data[:, 3 : 3 + n],
-        ring_mesh_force=data[:, 3 + n : 3 + 2 * n],
-        input_speed=speeds[index],
-        input_torque=torques[index],
+    index = first + np.arange(data.shape[0])
+    channels = data[:, 1 : 3 + 3 * n]
+    return Record.from_channels(
+        index / fs, data[:, 0], channels, data[:, 4 + 3 * n :], data[:, 3 + 3 * n], speeds[index], torques[index]
     )

@@ -24,11 +24,11 @@ import numpy as np
 
 from .acquisition import AntiAliasFilter
 from .config import GearSet
+from .engine import output_names
 from .errors import InputError
 from .fmu_build import DEFAULT_FMU_DIR, build_fmus
 from .inputs import InputSchedule
-from .sensor import COUPLINGS
-from .simulation import DEFAULT_SAMPLE_RATE, Record, record_length
+from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run
 from .system_structure import write_system_files
 
 __all__ = ["iter_libcosim", "libcosim_available"]
@@ -63,8 +63,6 @@ def iter_libcosim(
     InputError
         For invalid options, or if libcosimpy is not installed.
     """
-    if coupling not in COUPLINGS:
-        raise InputError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
     if not libcosim_available():
         raise InputError("the libcosim master needs the libcosimpy package (pip install libcosimpy)")
     from libcosimpy.CosimEnums import CosimVariableType
@@ -74,9 +72,10 @@ def iter_libcosim(
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.WARNING)
-    inputs = inputs or InputSchedule.from_gearset(gearset)
-    total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
-    fs = float(sample_rate)
+    inputs, total, fs = prepare_run(
+        gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
+        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
+    )
     built = build_fmus(gearset, fmu_dir)
     write_system_files(gearset, built.gearbox.parent, step_size=1.0 / fs, antialias=antialias)
     execution = CosimExecution.from_osp_config_file(str(built.gearbox.parent / f"OspSystemStructure_{coupling}.xml"))
@@ -87,8 +86,8 @@ def iter_libcosim(
         for slave, index in slaves.items()
     }
     n = gearset.geometry.planets
-    gearbox_names = ["carrier_angle", "ring_acc_x", "ring_acc_y"]
-    gearbox_names += [f"{kind}_{i}" for kind in ("sun_mesh_force", "ring_mesh_force", "v") for i in range(1, n + 1)]
+    channel_names = output_names(n)
+    gearbox_names = ["carrier_angle"] + channel_names
     sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
     observer = CosimObserver.create_time_series(buffer_size=2 * chunk_samples + 64)
     execution.add_observer(observer)
@@ -137,18 +136,14 @@ def iter_libcosim(
             columns = {name: series("gearbox", name, g0, count) for name in gearbox_names}
             columns.update({name: series("sensor", name, g0 + 1, count) for name in sensor_names})
             index = first + np.arange(count)
-            yield Record(
-                time=index / fs,
-                signal=columns["signal"],
-                ring_acc_x=columns["ring_acc_x"],
-                ring_acc_y=columns["ring_acc_y"],
-                carrier_angle=columns["carrier_angle"],
-                v=np.column_stack([columns[f"v_{i}"] for i in range(1, n + 1)]),
-                mf=np.column_stack([columns[f"mf_{i}"] for i in range(1, n + 1)]),
-                sun_mesh_force=np.column_stack([columns[f"sun_mesh_force_{i}"] for i in range(1, n + 1)]),
-                ring_mesh_force=np.column_stack([columns[f"ring_mesh_force_{i}"] for i in range(1, n + 1)]),
-                input_speed=speeds[index],
-                input_torque=torques[index],
+            yield Record.from_channels(
+                index / fs,
+                columns["carrier_angle"],
+                np.column_stack([columns[name] for name in channel_names]),
+                np.column_stack([columns[f"mf_{i}"] for i in range(1, n + 1)]),
+                columns["signal"],
+                speeds[index],
+                torques[index],
             )
             if bar is not None:
                 bar.update(count)

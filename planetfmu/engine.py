@@ -92,7 +92,6 @@ class _SpeedDynamics:
         S = sched.segments
         m = engine.state_size
         nr = m // 2
-        Mr_inv = engine._mass_inv
         damping = engine._damping + self.carrier_speed * engine._gyro
         scale = engine._state_scale
         lam = np.empty((S, m), complex)

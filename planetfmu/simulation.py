@@ -15,7 +15,6 @@ carrier angle is exact at t_k, and the transducer model
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -29,7 +28,15 @@ from .inputs import InputSchedule, check_positive
 from .kinematics import carrier_speed, kinematics
 from .sensor import COUPLINGS, coupled_vibrations, modulation_functions, sensor_signal
 
-__all__ = ["Record", "simulate", "iter_simulation", "record_length", "DEFAULT_REVOLUTIONS", "DEFAULT_SAMPLE_RATE"]
+__all__ = [
+    "Record",
+    "simulate",
+    "iter_simulation",
+    "record_length",
+    "prepare_run",
+    "DEFAULT_REVOLUTIONS",
+    "DEFAULT_SAMPLE_RATE",
+]
 
 DEFAULT_REVOLUTIONS = 16.0
 DEFAULT_SAMPLE_RATE = 50e3  # Hz, the paper's
@@ -95,6 +102,25 @@ class Record:
         return out
 
     @classmethod
+    def from_channels(cls, time, carrier_angle, channels, mf, signal, input_speed, input_torque) -> "Record":
+        """A record from engine channels (columns as :func:`planetfmu.engine.output_names`)."""
+        channels = np.asarray(channels)
+        n = (channels.shape[1] - 2) // 3
+        return cls(
+            time=time,
+            signal=signal,
+            ring_acc_x=channels[:, 0],
+            ring_acc_y=channels[:, 1],
+            carrier_angle=carrier_angle,
+            v=channels[:, 2 + 2 * n :],
+            mf=mf,
+            sun_mesh_force=channels[:, 2 : 2 + n],
+            ring_mesh_force=channels[:, 2 + n : 2 + 2 * n],
+            input_speed=input_speed,
+            input_torque=input_torque,
+        )
+
+    @classmethod
     def concatenate(cls, parts: list["Record"]) -> "Record":
         names = [f for f in cls.__dataclass_fields__]
         return cls(**{name: np.concatenate([getattr(p, name) for p in parts]) for name in names})
@@ -133,6 +159,35 @@ def record_length(
             f"(duration {duration:g} s, sample_rate {sample_rate:g} Hz)"
         )
     return samples
+
+
+def prepare_run(
+    gearset: GearSet,
+    *,
+    duration: float | None,
+    revolutions: float | None,
+    sample_rate: float,
+    coupling: str,
+    inputs: InputSchedule | None,
+    chunk_samples: int,
+) -> tuple[InputSchedule, int, float]:
+    """Check the options every runner shares; returns (inputs, samples K, fs in Hz).
+
+    Raises
+    ------
+    InputError
+        Listing every invalid option.
+    """
+    problems = []
+    if coupling not in COUPLINGS:
+        problems.append(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
+    if isinstance(chunk_samples, bool) or not isinstance(chunk_samples, int) or chunk_samples < 1:
+        problems.append(f"chunk_samples must be a positive integer, got {chunk_samples!r}")
+    if problems:
+        raise InputError("; ".join(problems))
+    inputs = inputs or InputSchedule.from_gearset(gearset)
+    total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
+    return inputs, total, float(sample_rate)
 
 
 def simulate(gearset: GearSet, **options) -> Record:
@@ -186,18 +241,12 @@ def iter_simulation(
     InputError
         For invalid options; ConfigError never (the gear set is valid).
     """
-    problems = []
-    if coupling not in COUPLINGS:
-        problems.append(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
     if start not in START_STATES:
-        problems.append(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
-    if not isinstance(chunk_samples, int) or chunk_samples < 1:
-        problems.append(f"chunk_samples must be a positive integer, got {chunk_samples!r}")
-    if problems:
-        raise InputError("; ".join(problems))
-    inputs = inputs or InputSchedule.from_gearset(gearset)
-    total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
-    sample_rate = float(sample_rate)
+        raise InputError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
+    inputs, total, sample_rate = prepare_run(
+        gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
+        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
+    )
     runner = _Run(gearset, inputs, sample_rate, antialias, start, total)
     bar = None
     if progress:
@@ -218,14 +267,10 @@ def iter_simulation(
 
 def _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque) -> Record:
     n = gearset.geometry.planets
-    time = (first + np.arange(count)) / sample_rate
-    acc_x, acc_y = values[:, 0], values[:, 1]
-    sun_force = values[:, 2 : 2 + n]
-    ring_force = values[:, 2 + n : 2 + 2 * n]
-    v = values[:, 2 + 2 * n :]
     mf = modulation_functions(angles, n, gearset.sensor)
-    signal = sensor_signal(mf, coupled_vibrations(coupling, acc_y, v), gearset.sensor)
-    return Record(time, signal, acc_x, acc_y, angles, v, mf, sun_force, ring_force, speed, torque)
+    signal = sensor_signal(mf, coupled_vibrations(coupling, values[:, 1], values[:, 2 + 2 * n :]), gearset.sensor)
+    time = (first + np.arange(count)) / sample_rate
+    return Record.from_channels(time, angles, values, mf, signal, speed, torque)
 
 
 class _Run:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from planetfmu.config import GearSet, Mesh
+from planetfmu.config import Mesh
 from planetfmu.engine import Engine
 from planetfmu.errors import InputError
 from planetfmu.kinematics import kinematics
