@@ -57,7 +57,7 @@ finite_or_bad = st.one_of(
 )
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     sun_teeth=st.integers(min_value=-2, max_value=60),
     planet_teeth=st.integers(min_value=10, max_value=40),
@@ -91,7 +91,7 @@ def test_any_parameters_run_or_fail_cleanly(fmus, sun_teeth, planet_teeth, sun_m
         instance.close()
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(speed=finite_or_bad, torque=finite_or_bad, step=st.sampled_from([2e-5, 1e-6, 0.0, -2e-5, float("nan")]))
 def test_any_inputs_step_or_are_discarded(fmus, speed, torque, step):
     instance = start(fmus, "gearbox", "inputs")
@@ -163,6 +163,31 @@ def test_instances_are_independent(fmus):
     lib_a = simulate(GearSet(), duration=101 * 2e-5, antialias=False).ring_mesh_force[1:, 0]
     lib_b = simulate(replace(GearSet(), operation=Operation(input_torque=300.0)), duration=101 * 2e-5, antialias=False)
     assert np.allclose(rows_a, lib_a, rtol=1e-10) and np.allclose(rows_b, lib_b.ring_mesh_force[1:, 0], rtol=1e-10)
+
+
+def test_sensor_instances_are_independent(fmus):
+    # Two transducers at different angles fed the same inputs, stepped interleaved.
+    import math as m
+
+    from planetfmu.config import Sensor
+    from planetfmu.sensor import transducer_sample
+
+    a = start(fmus, "sensor", "a", parameters={"sensor_angle": 0.3})
+    b = start(fmus, "sensor", "b", parameters={"sensor_angle": 2.0})
+    try:
+        refs = a.refs(["signal"])
+        for k in range(20):
+            inputs = {"carrier_angle": 0.1 * k, "v_1": 1.0, "v_2": -2.0, "v_3": 0.5, "v_4": 3.0}
+            a.set(inputs)
+            b.set(inputs)
+            a.fmu.doStep(k * 2e-5, 2e-5)
+            b.fmu.doStep(k * 2e-5, 2e-5)
+            for instance, angle in ((a, 0.3), (b, 2.0)):
+                expected, _ = transducer_sample(0.1 * k, [1.0, -2.0, 0.5, 3.0], Sensor(angle=angle))
+                assert m.isclose(instance.fmu.getReal(refs)[0], expected, rel_tol=1e-12)
+    finally:
+        a.close()
+        b.close()
 
 
 def _rss_bytes() -> int:
