@@ -38,14 +38,11 @@ from .config import GearSet
 from .errors import ConfigError, InputError
 from .kinematics import carrier_speed as carrier_speed_of
 from .mesh_stiffness import MeshSchedule
-from .model import CENTRAL_BODIES, StructuralModel
+from .model import CENTRAL_BODIES, RIGID_BODY_FRACTION, StructuralModel
 
 __all__ = ["Engine", "Samples", "START_STATES", "output_names"]
 
 START_STATES = ("periodic", "static", "rest")
-# Generalized eigenvalues omega^2 below this fraction of the largest are rigid-body
-# modes: roundoff puts them near eps*max (1e-16), real modes are above 1e-8*max.
-_RIGID_FRACTION = 1e-12
 _CACHE_SIZE = 16
 _STEP_CACHE_SIZE = 256
 _MAX_CYCLES_PER_CALL = 1024  # one advance() handles at most this many mesh cycles at once
@@ -228,7 +225,7 @@ class Engine:
     def _reduce(self) -> None:
         model = self.model
         w2, modes = scipy.linalg.eigh(model.mean_stiffness, model.mass)
-        rigid = modes[:, w2 < _RIGID_FRACTION * w2.max()]
+        rigid = modes[:, w2 < RIGID_BODY_FRACTION * w2.max()]
         if rigid.shape[1]:
             central_xy = [StructuralModel.index(b, c) for b in CENTRAL_BODIES for c in (0, 1)]
             if np.abs(rigid[central_xy]).max() > 1e-6 * np.abs(rigid).max():

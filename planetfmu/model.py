@@ -24,9 +24,12 @@ import numpy as np
 
 from .config import GearSet
 
-__all__ = ["StructuralModel", "CENTRAL_BODIES"]
+__all__ = ["StructuralModel", "CENTRAL_BODIES", "RIGID_BODY_FRACTION"]
 
 CENTRAL_BODIES = ("carrier", "ring", "sun")
+# Generalized eigenvalues omega^2 below this fraction of the largest are rigid-body
+# modes: roundoff puts them near eps*max (1e-16), real modes are above 1e-8*max.
+RIGID_BODY_FRACTION = 1e-12
 
 
 @dataclass(frozen=True, eq=False)

@@ -22,12 +22,11 @@ import scipy.linalg
 
 from .config import GearSet
 from .errors import InputError
-from .model import CENTRAL_BODIES, StructuralModel
+from .model import CENTRAL_BODIES, RIGID_BODY_FRACTION, StructuralModel
 
 __all__ = ["Mode", "natural_modes", "MODE_TYPES"]
 
 MODE_TYPES = ("rotational", "translational", "planet")
-_RIGID_FRACTION = 1e-12  # omega^2 below this fraction of the largest: rigid body
 _SAME_FREQUENCY = 1e-7  # relative spread of one repeated frequency
 _STILL = 1e-6  # central-member motion below this share of the mode: still
 
@@ -84,7 +83,7 @@ def natural_modes(gearset: GearSet, carrier_speed: float = 0.0) -> list[Mode]:
     if carrier_speed == 0:
         w2, vectors = scipy.linalg.eigh(K, model.mass)
         omega = np.sqrt(np.clip(w2, 0, None))
-        omega[w2 < _RIGID_FRACTION * w2.max()] = 0.0
+        omega[w2 < RIGID_BODY_FRACTION * w2.max()] = 0.0
     else:
         n = model.dof
         Keff = K - carrier_speed**2 * model.centripetal
@@ -98,7 +97,7 @@ def natural_modes(gearset: GearSet, carrier_speed: float = 0.0) -> list[Mode]:
         s, vec = s[keep], vec[:n, keep]
         omega = np.abs(s.imag)
         scale = np.abs(s).max()
-        omega[np.abs(s) < math.sqrt(_RIGID_FRACTION) * scale] = 0.0
+        omega[np.abs(s) < math.sqrt(RIGID_BODY_FRACTION) * scale] = 0.0
         order = np.argsort(omega)
         omega, vectors = omega[order], vec[:, order]
         # A double zero (rigid rotation) shows up twice in first-order form.
