@@ -210,6 +210,7 @@ def test_instantiate_free_cycles_do_not_grow_memory(fmus):
     for _ in range(200):
         cycle()
     growth = _rss_bytes() - before
+    print(f"MEMCHECK cycles growth {growth / 1e6:.1f} MB")
     # One engine's data is about 1 MB: a leak of one per cycle would show 200 MB.
     assert growth < 20e6, f"RSS grew by {growth / 1e6:.1f} MB over 200 cycles"
 
@@ -228,6 +229,7 @@ def test_sixty_second_run_keeps_constant_memory(fmus):
         assert math.isfinite(instance.fmu.getReal(refs)[0])
     finally:
         instance.close()
+    print(f"MEMCHECK long-run growth {(rss[59999] - rss[10000]) / 1e6:.1f} MB")
     assert rss[59999] - rss[10000] < 10e6
 
 
