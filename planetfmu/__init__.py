@@ -9,6 +9,12 @@ or fmpy.  Typical use::
     modes = pf.natural_modes(gearset)
     record = pf.simulate(gearset, revolutions=16, coupling="paper")
     spectrum = pf.amplitude_spectrum(record.signal, 50e3, pf.kinematics(gearset).carrier_frequency_hz)
+
+The FMU tools live in their own modules so that importing the library needs
+neither pythonfmu nor fmpy: ``planetfmu.fmu_build`` (build the FMUs),
+``planetfmu.cosim`` (fmpy master), ``planetfmu.cosim_libcosim`` (libcosim),
+``planetfmu.cosim_ssp`` (fmpy's SSP runner), ``planetfmu.system_structure``
+(OSP and SSP descriptions).
 """
 
 from .acquisition import AntiAliasFilter
@@ -21,6 +27,7 @@ from .modes import Mode, natural_modes
 from .sensor import attenuation, coupled_vibrations, modulation_functions, sensor_signal
 from .simulation import Record, iter_simulation, simulate
 from .spectrum import Line, Spectrum, amplitude_spectrum, sideband_lines
+from .streaming import GearboxStream
 
 __version__ = "0.1.0"
 
@@ -30,6 +37,7 @@ __all__ = [
     "ConfigError",
     "Damping",
     "Engine",
+    "GearboxStream",
     "GearSet",
     "Geometry",
     "InputError",
