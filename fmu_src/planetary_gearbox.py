@@ -27,7 +27,8 @@ class PlanetaryGearbox(Fmi2Slave):
         self._base = fmi.gearset_from_resources(self.resources)
         self._specs = fmi.gearbox_variables(self._base)
         fmi.register(self, self._specs, pythonfmu)
-        self._outputs = [s.name for s in self._specs if s.causality == "output" and s.type == "Real"]
+        outputs = [s.name for s in self._specs if s.causality == "output" and s.type == "Real"]
+        self._channels = outputs[3:]  # after carrier_angle, carrier_speed, mesh_frequency
         self._stream = None
 
     def exit_initialization_mode(self):
@@ -78,5 +79,4 @@ class PlanetaryGearbox(Fmi2Slave):
         self.carrier_angle = out.carrier_angle
         self.carrier_speed = out.carrier_speed
         self.mesh_frequency = self._stream.gearset.geometry.ring_teeth * out.carrier_speed / math.tau
-        for name, value in zip(self._outputs[3:], out.values.tolist()):
-            setattr(self, name, value)
+        self.__dict__.update(zip(self._channels, out.values.tolist()))

@@ -55,5 +55,4 @@ class RingSensor(Fmi2Slave):
     def _update(self):
         vibrations = [getattr(self, name) for name in self._inputs]
         self.signal, mf = sensor.transducer_sample(self.carrier_angle, vibrations, self._sensor)
-        for name, value in zip(self._mf_names, mf):
-            setattr(self, name, value)
+        self.__dict__.update(zip(self._mf_names, mf))

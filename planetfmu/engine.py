@@ -129,6 +129,19 @@ class _SpeedDynamics:
             self.half_modes.append(keep)
             self.half_lam.append(lam[k][keep])
             self.half_out.append(np.ascontiguousarray((out_modal[k][:, keep] * np.where(imag[keep] > 0, 2.0, 1.0)).T))
+        # The same, padded to one width so several segments are handled in one call
+        # (padding: lambda 1, weight 0, so it adds nothing).
+        width = max(len(h) for h in self.half_modes)
+        self.pad_lam = np.ones((S, width), complex)
+        self.pad_index = np.zeros((S, width), int)
+        self.pad_weight = np.zeros((S, width))
+        self.pad_out = np.zeros((S, width, engine.output_count), complex)
+        for k in range(S):
+            used = len(self.half_modes[k])
+            self.pad_lam[k, :used] = self.half_lam[k]
+            self.pad_index[k, :used] = self.half_modes[k]
+            self.pad_weight[k, :used] = 1.0
+            self.pad_out[k, :used] = self.half_out[k]
         nxt = np.roll(np.arange(S), -1)
         # z in segment k+1 coordinates = trans[k] @ z_k + trans_offset[k]*torque
         self.trans = np.einsum("kij,kjl->kil", Vinv[nxt], V)
@@ -714,16 +727,16 @@ class Engine:
         dyn, torque = self._dyn, self._torque
         times, segs, cycles, states = self._events(duration)
         edges = np.arange(intervals + 1) * (duration / intervals)
-        total = np.zeros((intervals, self.output_count))
         ends = np.append(times[1:], duration)
-        for t_e, t_end, k, z in zip(times, ends, segs, states):
-            # Each segment's share of every interval: integrate its exponentials
-            # between the interval edges clipped to the segment (zero outside).
-            points = np.clip(edges, t_e, t_end)
-            lam = dyn.half_lam[k]
-            grow = np.exp(np.outer(points - t_e, lam))
-            modal = (grow[1:] - grow[:-1]) * (z[dyn.half_modes[k]] / lam)
-            total += (modal @ dyn.half_out[k]).real + np.outer(np.diff(points), dyn.out_eq[k] * torque)
+        # Each segment's share of every interval, all segments at once: integrate
+        # its exponentials between the interval edges clipped to the segment.
+        points = np.minimum(np.maximum(edges[None, :], times[:, None]), ends[:, None])
+        lam = dyn.pad_lam[segs]
+        grow = np.exp((points - times[:, None])[:, :, None] * lam[:, None, :])
+        weights = np.take_along_axis(states, dyn.pad_index[segs], axis=1) * (dyn.pad_weight[segs] / lam)
+        modal = (grow[:, 1:] - grow[:, :-1]) * weights[:, None, :]
+        total = np.matmul(modal, dyn.pad_out[segs]).real.sum(axis=0)
+        total += np.diff(points, axis=1).T @ (dyn.out_eq[segs] * torque)
         k = int(segs[-1])
         self._z = np.exp(dyn.lam[k] * (duration - times[-1])) * states[-1]
         self._segment, self._cycle = k, int(cycles[-1])
