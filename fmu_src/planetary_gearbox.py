@@ -36,11 +36,14 @@ class PlanetaryGearbox(Fmi2Slave):
         self.acquisition_delay_steps = self._stream.delay_steps
         self._publish(self._stream.outputs())
 
-    def _new_stream(self):
+    def _new_stream(self, input_speed=None, input_torque=None):
         try:
             gearset = fmi.gearset_from_parameters(fmi.parameter_values(self, self._specs), self._base)
             return streaming.GearboxStream(
-                gearset, antialias=self.antialias, input_speed=self.input_speed, input_torque=self.input_torque
+                gearset,
+                antialias=self.antialias,
+                input_speed=self.input_speed if input_speed is None else input_speed,
+                input_torque=self.input_torque if input_torque is None else input_torque,
             )
         except (errors.ConfigError, errors.InputError) as error:
             self.log(f"PlanetaryGearbox: {error}", Fmi2Status.error)
@@ -61,7 +64,10 @@ class PlanetaryGearbox(Fmi2Slave):
         super()._set_fmu_state(state)
         self._stream = None
         if stream is not None:
-            self._stream = self._new_stream()
+            # Start from the saved engine's inputs: the input variables may hold a
+            # value the engine refused (a rejected step leaves them set).
+            engine = stream["engine"]
+            self._stream = self._new_stream(engine["input_speed"], engine["input_torque"])
             self._stream.set_state(stream)
 
     def do_step(self, current_time, step_size):

@@ -159,7 +159,7 @@ def _cosim(args) -> None:
 
 def _build_fmus(args) -> None:
     from .fmu_build import build_fmus
-    from .system_structure import write_system_files
+    from .system_structure import check_nanosecond_step, write_system_files
 
     gearset = load_config(args.config)
     built = build_fmus(gearset, args.out, force=args.force)
@@ -169,7 +169,8 @@ def _build_fmus(args) -> None:
     if args.system:
         if not (math.isfinite(args.sample_rate) and args.sample_rate > 0):
             raise InputError(f"--sample-rate must be a finite number > 0 Hz, got {args.sample_rate!r}")
-        for path in write_system_files(gearset, args.out, step_size=1 / args.sample_rate, antialias=not args.no_antialias):
+        step = check_nanosecond_step(args.sample_rate) * 1e-9
+        for path in write_system_files(gearset, args.out, step_size=step, antialias=not args.no_antialias):
             print(path)
 
 

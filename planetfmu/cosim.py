@@ -17,6 +17,7 @@ reproduces simulate()'s zero-delay record.
 
 from __future__ import annotations
 
+import itertools
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -56,6 +57,9 @@ class FmuInstance:
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
+        # fmpy's logger proxy keeps one Python logger per process, so messages of
+        # all instances reach the last one installed: route them by a unique name.
+        instance_name = f"{instance_name}#{next(_INSTANCE_NUMBERS)}"
         self.path = Path(path)
         self.description = read_model_description(str(self.path))
         self._owns_folder = unzipped is None
@@ -68,6 +72,7 @@ class FmuInstance:
             modelIdentifier=self.description.coSimulation.modelIdentifier,
             instanceName=instance_name,
         )
+        _LOGS[instance_name] = self.log
         self.fmu.instantiate(loggingOn=True, callbacks=self._callbacks())
 
     def _callbacks(self):
@@ -82,11 +87,8 @@ class FmuInstance:
         )
         from fmpy.logging import addLoggerProxy
 
-        def logger(component, instance, status, category, message):
-            self.log.append(message.decode("utf-8", "replace"))
-
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.logger = fmi2CallbackLoggerTYPE(_route_log_message)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(callbacks))
@@ -129,8 +131,18 @@ class FmuInstance:
         except Exception:  # already failed or not initialised: freeing is what matters
             pass
         self.fmu.freeInstance()
+        _LOGS.pop(self.fmu.instanceName, None)
         if self._owns_folder:
             shutil.rmtree(self._unzipped, ignore_errors=True)
+
+
+_INSTANCE_NUMBERS = itertools.count(1)
+_LOGS: dict[str, list[str]] = {}  # instance name -> its log lines
+
+
+def _route_log_message(component, instance, status, category, message) -> None:
+    name = instance.decode("utf-8", "replace") if instance else ""
+    _LOGS.setdefault(name, []).append(message.decode("utf-8", "replace"))
 
 
 def _parameters(specs) -> dict:

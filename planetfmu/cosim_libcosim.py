@@ -1,7 +1,8 @@
 """libcosim master: the same FMU chain under the Open Simulation Platform's engine.
 
-libcosim (PyPI ``libcosimpy``) loads ``OspSystemStructure_<coupling>.xml``
-written by :func:`planetfmu.system_structure.write_system_files` and steps the
+libcosim (PyPI ``libcosimpy``) loads a private OSP system structure of the
+chain (the same one :func:`planetfmu.system_structure.write_system_files`
+writes, pointing at the built FMUs) and steps the
 two FMUs with its fixed-step algorithm, a Jacobi scheme: within a step both
 FMUs advance from the values exchanged at its start, so the sensor sees the
 gearbox outputs one step late.  Time-series observers record every step
@@ -17,6 +18,8 @@ equals the fmpy master's (and :func:`planetfmu.simulation.simulate`'s).
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -24,12 +27,13 @@ import numpy as np
 
 from .acquisition import AntiAliasFilter
 from .config import GearSet
+from .cosim import FmuError
 from .engine import output_names
 from .errors import InputError
 from .fmu_build import DEFAULT_FMU_DIR, build_fmus
 from .inputs import InputSchedule
 from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run
-from .system_structure import write_system_files
+from .system_structure import check_nanosecond_step, osp_structure
 
 __all__ = ["iter_libcosim", "libcosim_available"]
 
@@ -76,9 +80,23 @@ def iter_libcosim(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
     )
+    step_ns = check_nanosecond_step(fs)
     built = build_fmus(gearset, fmu_dir)
-    write_system_files(gearset, built.gearbox.parent, step_size=1.0 / fs, antialias=antialias)
-    execution = CosimExecution.from_osp_config_file(str(built.gearbox.parent / f"OspSystemStructure_{coupling}.xml"))
+    # A private system structure: the user's files next to the FMUs stay as written.
+    private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
+    structure = private / "OspSystemStructure.xml"
+    structure.write_bytes(
+        osp_structure(
+            coupling, gearset.geometry.planets, step_ns * 1e-9, antialias,
+            str(built.gearbox.resolve()), str(built.sensor.resolve()),
+        )
+    )
+    try:
+        execution = CosimExecution.from_osp_config_file(str(structure))
+    except AssertionError as error:  # libcosimpy asserts instead of raising
+        raise FmuError(f"libcosim could not load the system: {error}") from None
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
     slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
     gearbox, sensor = slaves["gearbox"], slaves["sensor"]
     refs = {
@@ -130,7 +148,10 @@ def iter_libcosim(
                 if varying:
                     m = min(k, total - 1)
                     override.slave_real_values(gearbox, input_refs, [float(speeds[m]), float(torques[m])])
-                execution.step()
+                if not execution.step():
+                    raise FmuError(
+                        f"libcosim: the step from t = {k / fs!r} s failed (an FMU refused it; its message is in the log above)"
+                    )
                 steps_done += 1
             g0 = first + delay
             columns = {name: series("gearbox", name, g0, count) for name in gearbox_names}

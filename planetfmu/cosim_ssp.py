@@ -6,9 +6,12 @@ starting at 0.  It records each connector after the step that starts at the
 row's time, so row k holds the gearbox outputs at t_{k+1} and the sensor
 outputs computed from the gearbox outputs at t_k: the sensor columns of row k
 are the record at t_k (row 0 still sees the zero initial connector values).
+With the gearbox's acquisition on, its outputs lag by 17 steps more, so the
+sensor columns of row k are the record at t_{k-17}.
 
 Two fmpy 0.3.32 quirks are handled here: it ignores the parameter bindings
-inside the .ssd, so the package's ``parameters.ssv`` is passed explicitly, and
+inside the .ssd, so the package's ``gearbox.ssv`` and ``sensor.ssv`` are passed
+explicitly (names prefixed with their component), and
 it sets a Boolean parameter read as the text "false" to true, so Boolean
 values are converted first.
 """
@@ -37,8 +40,14 @@ def simulate_ssp_fmpy(ssp_path: str | Path, *, duration: float, step_size: float
     folder = Path(tempfile.mkdtemp(prefix="planetfmu_ssp_"))
     try:
         with zipfile.ZipFile(ssp_path) as archive:
-            archive.extract("resources/parameters.ssv", folder)
-        parameters = read_ssv(str(folder / "resources" / "parameters.ssv"))
+            for component in ("gearbox", "sensor"):
+                archive.extract(f"resources/{component}.ssv", folder)
+        parameters = read_ssv(str(folder / "resources" / "gearbox.ssv"))
+        for parameter in parameters.parameters:
+            parameter.name = f"gearbox.{parameter.name}"  # fmpy matches "<component>.<variable>"
+        for parameter in read_ssv(str(folder / "resources" / "sensor.ssv")).parameters:
+            parameter.name = f"sensor.{parameter.name}"
+            parameters.parameters.append(parameter)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     for parameter in parameters.parameters:

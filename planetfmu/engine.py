@@ -580,7 +580,12 @@ class Engine:
         for a, b in zip(cuts[:-1], cuts[1:]):
             if mean_edges is not None:
                 inside = edges[(edges >= a) & (edges <= b)] - a
-                part = self.advance(b - a, mean_edges=np.minimum(inside, b - a)) if inside.size >= 2 else self.advance(b - a)
+                if inside.size == 2 and self._dyn.mesh_frequency * (b - a) > _MAX_CYCLES_PER_CALL:
+                    part = self._long_mean(b - a)  # one interval longer than a piece
+                elif inside.size >= 2:
+                    part = self.advance(b - a, mean_edges=np.minimum(inside, b - a))
+                else:
+                    part = self.advance(b - a)
             elif times is not None:
                 last = b == duration
                 inside = times[(times >= a) & ((times <= b) if last else (times < b))] - a
@@ -592,6 +597,18 @@ class Engine:
         if not parts:
             return None
         return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
+
+    def _long_mean(self, duration: float) -> Samples:
+        """The mean over one interval of ``duration`` (s), from equal sub-intervals."""
+        count = math.ceil(self._dyn.mesh_frequency * duration / _MAX_CYCLES_PER_CALL)
+        parts = self.advance(duration, mean_edges=np.linspace(0.0, duration, count + 1))
+        # Equal widths: the mean is the plain average, and the angle at the centre
+        # (linear in time at constant speed) the average of the sub-centres' angles.
+        return Samples(
+            parts.times.mean(keepdims=True),
+            parts.carrier_angle.mean(keepdims=True),
+            parts.values.mean(axis=0, keepdims=True),
+        )
 
     def _angles(self, t: np.ndarray) -> np.ndarray:
         phase = self.phase + self._dyn.mesh_frequency * t

@@ -8,7 +8,7 @@ With ``antialias`` the outputs are acquired like :mod:`planetfmu.acquisition`
 does for a batch record, but causally: exact interval means at L times the
 communication rate, then the same FIR, one output per step.  A causal
 linear-phase filter delays by half its length, so the outputs after the step
-ending at t describe the instant t - D*h (D = ``delay_steps``, 16), and the
+ending at t describe the instant t - D*h (D = ``delay_steps``, 17), and the
 carrier angle is delayed alike so that a sensor downstream stays consistent.
 On the first step the stream learns h and fills the filter from the settled
 state 2*D steps earlier (inputs held at their first values), so every output

@@ -6,8 +6,10 @@ For each coupling (``paper``: ``ring_acc_y`` to every ``v_i``; ``per-planet``:
 * ``OspSystemStructure_<coupling>.xml``: the Open Simulation Platform's system
   structure (libcosim), next to the FMUs it names, fixed-step algorithm;
 * ``PlanetaryChain_<coupling>.ssp``: an SSP package holding both FMUs, its
-  ``SystemStructure.ssd`` and the parameter set ``parameters.ssv`` (every
-  parameter of both FMUs, at the config's values, bound to the components).
+  ``SystemStructure.ssd`` and one parameter set per component
+  (``gearbox.ssv``, ``sensor.ssv``: every parameter at the config's values,
+  bound to its component).  SSP 1.0 has no place for the step size: give it to
+  the runner (the OSP structure states it).
 
 Connectors are declared on the components only (libcosim's SSP loader rejects
 system-level connectors) and the gearbox inputs are left out of the SSD
@@ -24,10 +26,11 @@ from xml.etree import ElementTree as ET
 from xml.dom import minidom
 
 from .config import GearSet
+from .errors import InputError
 from .fmi_variables import VariableSpec, gearbox_variables, sensor_variables
 from .sensor import COUPLINGS
 
-__all__ = ["write_system_files", "connections", "SSD_NAMESPACES"]
+__all__ = ["write_system_files", "connections", "osp_structure", "check_nanosecond_step", "SSD_NAMESPACES"]
 
 SSD_NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -52,7 +55,38 @@ def _pretty(element: ET.Element) -> bytes:
     return minidom.parseString(ET.tostring(element, encoding="utf-8")).toprettyxml(indent="  ", encoding="utf-8")
 
 
-def _osp_structure(coupling: str, planets: int, step_size: float, antialias: bool) -> bytes:
+def check_nanosecond_step(sample_rate: float) -> int:
+    """The step 1/``sample_rate`` in whole nanoseconds, as libcosim counts time.
+
+    Raises
+    ------
+    InputError
+        If 1/``sample_rate`` (Hz) is not a whole number of nanoseconds >= 1:
+        libcosim would silently cut the step and every sample would drift.
+    """
+    nanoseconds = 1e9 / sample_rate
+    whole = round(nanoseconds)
+    if whole < 1 or abs(nanoseconds - whole) > 1e-6 * max(whole, 1):
+        raise InputError(
+            f"sample_rate must make 1/sample_rate a whole number of nanoseconds for libcosim "
+            f"(e.g. 50000 Hz = 20000 ns), got {sample_rate:g} Hz = {nanoseconds:.6g} ns"
+        )
+    return whole
+
+
+def osp_structure(
+    coupling: str,
+    planets: int,
+    step_size: float,
+    antialias: bool,
+    gearbox_source: str = "PlanetaryGearbox.fmu",
+    sensor_source: str = "RingSensor.fmu",
+) -> bytes:
+    """An OspSystemStructure document for one coupling (FMU sources relative to it, or absolute)."""
+    return _osp_structure(coupling, planets, step_size, antialias, gearbox_source, sensor_source)
+
+
+def _osp_structure(coupling, planets, step_size, antialias, gearbox_source="PlanetaryGearbox.fmu", sensor_source="RingSensor.fmu") -> bytes:
     ET.register_namespace("", _OSP_NAMESPACE)
     q = lambda tag: f"{{{_OSP_NAMESPACE}}}{tag}"  # noqa: E731
     root = ET.Element(q("OspSystemStructure"), version="0.1")
@@ -60,11 +94,11 @@ def _osp_structure(coupling: str, planets: int, step_size: float, antialias: boo
     ET.SubElement(root, q("BaseStepSize")).text = repr(step_size)
     ET.SubElement(root, q("Algorithm")).text = "fixedStep"
     simulators = ET.SubElement(root, q("Simulators"))
-    gearbox = ET.SubElement(simulators, q("Simulator"), name=GEARBOX, source="PlanetaryGearbox.fmu", stepSize=repr(step_size))
+    gearbox = ET.SubElement(simulators, q("Simulator"), name=GEARBOX, source=gearbox_source, stepSize=repr(step_size))
     values = ET.SubElement(gearbox, q("InitialValues"))
     value = ET.SubElement(values, q("InitialValue"), variable="antialias")
     ET.SubElement(value, q("Boolean"), value="true" if antialias else "false")
-    ET.SubElement(simulators, q("Simulator"), name=SENSOR, source="RingSensor.fmu", stepSize=repr(step_size))
+    ET.SubElement(simulators, q("Simulator"), name=SENSOR, source=sensor_source, stepSize=repr(step_size))
     links = ET.SubElement(root, q("Connections"))
     for source, target in connections(coupling, planets):
         link = ET.SubElement(links, q("VariableConnection"))
@@ -73,35 +107,29 @@ def _osp_structure(coupling: str, planets: int, step_size: float, antialias: boo
     return _pretty(root)
 
 
-def _parameter_set(gearset: GearSet, antialias: bool) -> bytes:
+def _parameter_set(specs: list[VariableSpec], overrides: dict) -> bytes:
+    """One component's parameters (names as the FMU's variables) as an .ssv document."""
     ET.register_namespace("ssv", SSD_NAMESPACES["ssv"])
     q = lambda tag: f"{{{SSD_NAMESPACES['ssv']}}}{tag}"  # noqa: E731
     root = ET.Element(q("ParameterSet"), version="1.0", name="planetfmu")
     parameters = ET.SubElement(root, q("Parameters"))
-
-    def add(component: str, spec: VariableSpec, value) -> None:
-        parameter = ET.SubElement(parameters, q("Parameter"), name=f"{component}.{spec.name}")
+    for spec in specs:
+        if spec.causality != "parameter":
+            continue
+        value = overrides.get(spec.name, spec.start)
+        parameter = ET.SubElement(parameters, q("Parameter"), name=spec.name)
         text = {"Real": repr(float(value)), "Integer": str(int(value)), "Boolean": "true" if value else "false"}
         ET.SubElement(parameter, q(spec.type), value=text[spec.type])
-
-    for spec in gearbox_variables(gearset):
-        if spec.causality == "parameter":
-            add(GEARBOX, spec, antialias if spec.name == "antialias" else spec.start)
-    for spec in sensor_variables(gearset):
-        if spec.causality == "parameter":
-            add(SENSOR, spec, spec.start)
     return _pretty(root)
 
 
-def _ssd(gearset: GearSet, coupling: str, step_size: float) -> bytes:
+def _ssd(gearset: GearSet, coupling: str) -> bytes:
     for prefix, uri in SSD_NAMESPACES.items():
         ET.register_namespace(prefix, uri)
     d = lambda tag: f"{{{SSD_NAMESPACES['ssd']}}}{tag}"  # noqa: E731
     c = lambda tag: f"{{{SSD_NAMESPACES['ssc']}}}{tag}"  # noqa: E731
     root = ET.Element(d("SystemStructureDescription"), version="1.0", name=f"PlanetaryChain_{coupling}")
     system = ET.SubElement(root, d("System"), name="chain")
-    bindings = ET.SubElement(system, d("ParameterBindings"))
-    ET.SubElement(bindings, d("ParameterBinding"), source="resources/parameters.ssv")
     elements = ET.SubElement(system, d("Elements"))
     pairs = connections(coupling, gearset.geometry.planets)
     used_outputs = sorted({source for source, _ in pairs})
@@ -119,11 +147,13 @@ def _ssd(gearset: GearSet, coupling: str, step_size: float) -> bytes:
         for variable, kind in kinds:
             connector = ET.SubElement(connectors, d("Connector"), name=variable, kind=kind)
             ET.SubElement(connector, c("Real"))
+        # Bound per component (libcosim ignores system-level bindings).
+        bindings = ET.SubElement(component, d("ParameterBindings"))
+        ET.SubElement(bindings, d("ParameterBinding"), source=f"resources/{name}.ssv")
     links = ET.SubElement(system, d("Connections"))
     for source, target in pairs:
         ET.SubElement(links, d("Connection"), startElement=GEARBOX, startConnector=source, endElement=SENSOR, endConnector=target)
-    experiment = ET.SubElement(root, d("DefaultExperiment"), startTime="0.0")
-    experiment.set("stopTime", repr(1.0))
+    ET.SubElement(root, d("DefaultExperiment"), startTime="0.0")
     return _pretty(root)
 
 
@@ -144,8 +174,9 @@ def write_system_files(
         osp.write_bytes(_osp_structure(coupling, gearset.geometry.planets, step_size, antialias))
         ssp = fmu_dir / f"PlanetaryChain_{coupling}.ssp"
         with zipfile.ZipFile(ssp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr("SystemStructure.ssd", _ssd(gearset, coupling, step_size))
-            archive.writestr("resources/parameters.ssv", _parameter_set(gearset, antialias))
+            archive.writestr("SystemStructure.ssd", _ssd(gearset, coupling))
+            archive.writestr(f"resources/{GEARBOX}.ssv", _parameter_set(gearbox_variables(gearset), {"antialias": antialias}))
+            archive.writestr(f"resources/{SENSOR}.ssv", _parameter_set(sensor_variables(gearset), {}))
             archive.write(fmu_dir / "PlanetaryGearbox.fmu", "resources/PlanetaryGearbox.fmu")
             archive.write(fmu_dir / "RingSensor.fmu", "resources/RingSensor.fmu")
         written += [osp, ssp]

@@ -268,3 +268,11 @@ def test_free_ring_is_rejected(paper_gearset):
     free_ring = dataclasses.replace(paper_gearset, ring=Body(mass=2.94, torsional_stiffness=0.0))
     with pytest.raises(ConfigError, match="drives a free rotation"):
         Engine(free_ring)
+
+
+def test_one_mean_interval_longer_than_a_block(paper_gearset):
+    # 2 s hold 2000 mesh cycles, more than one block of 1024: the mean is
+    # assembled from equal sub-intervals and equals their average.
+    whole = Engine(paper_gearset).advance(2.0, mean_edges=[0.0, 2.0]).values[0]
+    parts = Engine(paper_gearset).advance(2.0, mean_edges=np.linspace(0.0, 2.0, 9)).values.mean(axis=0)
+    assert whole == pytest.approx(parts, rel=1e-12, abs=1e-9)

@@ -242,3 +242,24 @@ def test_fmus_declare_state_capabilities(fmu_dir):
     for name in ("PlanetaryGearbox.fmu", "RingSensor.fmu"):
         cs = read_model_description(str(fmu_dir / name)).coSimulation
         assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate, name
+
+
+def test_state_saved_after_a_refused_step_restores(fmu_dir):
+    from planetfmu.cosim import FmuError, FmuInstance
+
+    instance = FmuInstance(fmu_dir / "PlanetaryGearbox.fmu", "refused")
+    try:
+        instance.fmu.setupExperiment(startTime=0.0)
+        instance.fmu.enterInitializationMode()
+        instance.fmu.exitInitializationMode()
+        instance.fmu.doStep(0.0, 2e-5)
+        instance.set({"input_speed": 20000.0})  # past the stability limit
+        with pytest.raises(FmuError):
+            instance.call(instance.fmu.doStep, 2e-5, 2e-5)
+        saved = instance.fmu.getFMUstate()
+        instance.fmu.setFMUstate(saved)  # the engine's own inputs rebuild it
+        instance.set({"input_speed": 228.7})
+        instance.call(instance.fmu.doStep, 2e-5, 2e-5)
+        assert math.isfinite(instance.fmu.getReal(instance.refs(["ring_acc_y"]))[0])
+    finally:
+        instance.close()

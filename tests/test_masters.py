@@ -103,7 +103,7 @@ def test_system_files_are_well_formed(fmu_dir, tmp_path):
         ssd = read_ssd(str(tmp_path / f"PlanetaryChain_{coupling}.ssp"), validate=True)  # SSP 1.0 schema
         assert {c.name for c in ssd.system.elements} == {"gearbox", "sensor"}
         with zipfile.ZipFile(tmp_path / f"PlanetaryChain_{coupling}.ssp") as archive:
-            assert {"SystemStructure.ssd", "resources/parameters.ssv", "resources/PlanetaryGearbox.fmu",
+            assert {"SystemStructure.ssd", "resources/gearbox.ssv", "resources/sensor.ssv", "resources/PlanetaryGearbox.fmu",
                     "resources/RingSensor.fmu"} <= set(archive.namelist())
         osp = ET.parse(tmp_path / f"OspSystemStructure_{coupling}.xml").getroot()
         ns = {"osp": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
@@ -122,3 +122,49 @@ def test_cli_master_choice_and_system_files(tmp_path, capsys):
     out = tmp_path / "lc.csv"
     assert main(["cosim", "--master", "libcosim", "--duration", "0.002", "--fmu-dir", str(fmus), "--out", str(out)]) == 0
     assert len(out.read_text().splitlines()) == 101
+
+
+def test_libcosim_needs_a_whole_nanosecond_step(fmu_dir):
+    from planetfmu.errors import InputError
+
+    # 1/44100 s is 22675.7 ns: libcosim would cut it and every sample would drift.
+    with pytest.raises(InputError, match="whole number of nanoseconds"):
+        next(iter_libcosim(GearSet(), fmu_dir=fmu_dir, duration=0.01, sample_rate=44100.0))
+
+
+def test_libcosim_applies_the_ssp_parameter_set(fmu_dir, tmp_path):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    for name in ("PlanetaryGearbox.fmu", "RingSensor.fmu"):
+        (tmp_path / name).write_bytes((fmu_dir / name).read_bytes())
+    write_system_files(GearSet(), tmp_path, step_size=STEP, antialias=True)
+    execution = CosimExecution.from_ssp_file(str(tmp_path / "PlanetaryChain_paper.ssp"), step_size=20000)
+    gearbox = next(i.index for i in execution.slave_infos() if i.name.decode() == "gearbox")
+    delay_ref = next(v.reference for v in execution.slave_variables(gearbox) if v.name.decode() == "acquisition_delay_steps")
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    execution.step()
+    assert observer.last_integer_values(gearbox, [delay_ref])[0] == 17  # the .ssv's antialias = true
+
+
+def test_refused_steps_are_reported_with_the_fmu_message(fmu_dir):
+    from planetfmu.cosim import FmuError
+
+    # 20000 rad/s is past the stability limit: the gearbox refuses that step.
+    bad = InputSchedule(np.array([0.0, 1e-3]), np.array([228.7, 20000.0]), np.array([150.0, 150.0]))
+    with pytest.raises(FmuError, match="input_speed must stay below"):
+        cosimulate(GearSet(), fmu_dir=fmu_dir, duration=0.004, inputs=bad)
+    with pytest.raises(FmuError, match="libcosim: the step from t = 0.001"):
+        Record.concatenate(list(iter_libcosim(GearSet(), fmu_dir=fmu_dir, duration=0.004, inputs=bad)))
+
+
+def test_libcosim_leaves_the_users_system_files_alone(fmu_dir, tmp_path):
+    for name in ("PlanetaryGearbox.fmu", "RingSensor.fmu"):
+        (tmp_path / name).write_bytes((fmu_dir / name).read_bytes())
+    written = write_system_files(GearSet(), tmp_path, step_size=1e-4, antialias=False)
+    before = {path: path.read_bytes() for path in written}
+    Record.concatenate(list(iter_libcosim(GearSet(), fmu_dir=tmp_path, duration=0.002)))
+    assert all(path.read_bytes() == content for path, content in before.items())
