@@ -31,7 +31,7 @@ from .errors import InputError
 from .fmi_variables import gearbox_variables, sensor_variables, WINDOW_CODES
 from .fmu_build import DEFAULT_FMU_DIR, build_fmus
 from .inputs import InputSchedule
-from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run
+from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 
 __all__ = ["cosimulate", "iter_cosimulation", "FmuError", "FmuInstance"]
 
@@ -224,10 +224,7 @@ def iter_cosimulation(
         first_label = 0
         if delay == 0:
             rows.append(list(gb_values) + list(sensor.call(sensor.fmu.getReal, se_out)))
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=total, unit="sample", unit_scale=True, delay=2.0, desc="cosim", leave=False)
+        bar = sample_progress(total, "cosim", progress)
         steps = total - 1 + delay
         for k in range(steps):
             t = k / fs
@@ -240,14 +237,14 @@ def iter_cosimulation(
             label = k + 1 - delay
             if label >= 0:
                 rows.append(list(gb_values) + list(sensor.fmu.getReal(se_out)))
-            if len(rows) == chunk_samples or (k == steps - 1 and rows):
+            if len(rows) == chunk_samples:
                 yield _record(rows, first_label, fs, n, speeds, torques)
-                if bar is not None:
-                    bar.update(len(rows))
+                bar.update(len(rows))
                 first_label += len(rows)
                 rows = []
         if rows:
             yield _record(rows, first_label, fs, n, speeds, torques)
+            bar.update(len(rows))
     finally:
         if bar is not None:
             bar.close()

@@ -32,7 +32,7 @@ from .engine import output_names
 from .errors import InputError
 from .fmu_build import DEFAULT_FMU_DIR, build_fmus
 from .inputs import InputSchedule
-from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run
+from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 from .system_structure import check_nanosecond_step, osp_structure
 
 __all__ = ["iter_libcosim", "libcosim_available"]
@@ -130,11 +130,7 @@ def iter_libcosim(
             raise RuntimeError(f"libcosim observer returned {len(steps)} steps from {steps[:1]} for {first}..{first + count - 1}")
         return np.asarray(values)
 
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=total, unit="sample", unit_scale=True, delay=2.0, desc="libcosim", leave=False)
+    bar = sample_progress(total, "libcosim", progress)
     # Call c of execution.step() advances from t_{c-1} to t_c (the first call also
     # initialises); the time-series observer then serves samples 0..c-1, sample 0
     # being the initialised state and sample j the state at t_j.
@@ -166,9 +162,7 @@ def iter_libcosim(
                 speeds[index],
                 torques[index],
             )
-            if bar is not None:
-                bar.update(count)
+            bar.update(count)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
 

@@ -430,6 +430,17 @@ class Engine:
         return self._basis @ self.physical_state()[: self.state_size // 2]
 
     # ----- stepping ---------------------------------------------------------------
+    def _advance_clock(self, mesh_frequency: float, duration: float) -> None:
+        """Move the mesh phase and time on by ``duration`` (s) at ``mesh_frequency`` (Hz)."""
+        self._phase_sum = _compensated_add(self._phase_sum, mesh_frequency * duration)
+        self._time_sum = _compensated_add(self._time_sum, duration)
+
+    def _hold_inputs(self, speed, torque) -> None:
+        """Check and apply new inputs (rad/s, N*m); unchanged inputs cost nothing."""
+        if speed != self._speed or torque != self._torque:
+            _check_inputs(speed, torque)
+            self._change_inputs(float(speed), float(torque))
+
     def _change_inputs(self, speed: float, torque: float) -> None:
         if speed == self._speed and torque == self._torque:
             return
@@ -561,8 +572,7 @@ class Engine:
         k = int(event_segs[-1])
         self._z = np.exp(self._dyn.lam[k] * (duration - event_times[-1])) * event_states[-1]
         self._segment, self._cycle = k, int(event_cycles[-1])
-        self._phase_sum = _compensated_add(self._phase_sum, self._dyn.mesh_frequency * duration)
-        self._time_sum = _compensated_add(self._time_sum, duration)
+        self._advance_clock(self._dyn.mesh_frequency, duration)
         return result
 
     def _advance_in_pieces(self, duration: float, pieces: int, sample_times, mean_edges) -> Samples | None:
@@ -668,9 +678,7 @@ class Engine:
         _check_finite("duration", duration)
         if duration < 0:
             raise InputError(f"duration must be >= 0 s, got {duration!r}")
-        if input_speed != self._speed or input_torque != self._torque:
-            _check_inputs(input_speed, input_torque)
-            self._change_inputs(float(input_speed), float(input_torque))
+        self._hold_inputs(input_speed, input_torque)
         dyn, torque = self._dyn, self._torque
         f = dyn.mesh_frequency
         k, c, z = self._segment, self._cycle, self._z
@@ -699,8 +707,7 @@ class Engine:
                     start_next = self._segment_start(c_next, k_next)
                 z = np.exp(dyn.lam[k] * (duration - (last - phase0) / f)) * z
         self._segment, self._cycle, self._z = k, c, z
-        self._phase_sum = _compensated_add(self._phase_sum, f * duration)
-        self._time_sum = _compensated_add(self._time_sum, duration)
+        self._advance_clock(f, duration)
         return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque
 
     def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
@@ -714,9 +721,7 @@ class Engine:
             raise InputError(f"intervals must be an integer >= 1, got {intervals!r}")
         if not (duration > 0 and math.isfinite(duration)):
             raise InputError(f"duration must be a finite number > 0 s, got {duration!r}")
-        if input_speed != self._speed or input_torque != self._torque:
-            _check_inputs(input_speed, input_torque)
-            self._change_inputs(float(input_speed), float(input_torque))
+        self._hold_inputs(input_speed, input_torque)
         dyn, k, z = self._dyn, self._segment, self._z
         f = dyn.mesh_frequency
         S = self.schedule.segments
@@ -735,8 +740,7 @@ class Engine:
                 dyn.mean_kernels[key] = kernels
         means = ((kernels[0] * z[dyn.half_modes[k]]) @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
         self._z = kernels[1] * z
-        self._phase_sum = _compensated_add(self._phase_sum, f * duration)
-        self._time_sum = _compensated_add(self._time_sum, duration)
+        self._advance_clock(f, duration)
         return means
 
     def _crossing_step_means(self, duration: float, intervals: int) -> np.ndarray:
@@ -757,8 +761,7 @@ class Engine:
         k = int(segs[-1])
         self._z = np.exp(dyn.lam[k] * (duration - times[-1])) * states[-1]
         self._segment, self._cycle = k, int(cycles[-1])
-        self._phase_sum = _compensated_add(self._phase_sum, dyn.mesh_frequency * duration)
-        self._time_sum = _compensated_add(self._time_sum, duration)
+        self._advance_clock(dyn.mesh_frequency, duration)
         return total / np.diff(edges)[:, None]
 
     def outputs(self) -> np.ndarray:

@@ -190,6 +190,17 @@ def prepare_run(
     return inputs, total, float(sample_rate)
 
 
+def sample_progress(total: int, description: str, enabled: bool):
+    """A progress bar over ``total`` samples, shown only if the run takes over 2 s.
+
+    tqdm is imported here, not at module level, so FMUs that bundle this
+    module need not have it.
+    """
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="sample", unit_scale=True, delay=2.0, desc=description, leave=False, disable=not enabled)
+
+
 def simulate(gearset: GearSet, **options) -> Record:
     """Run the gear set and return the whole record.
 
@@ -248,21 +259,12 @@ def iter_simulation(
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
     )
     runner = _Run(gearset, inputs, sample_rate, antialias, start, total)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=total, unit="sample", unit_scale=True, delay=2.0, desc="simulate", leave=False)
-    try:
+    with sample_progress(total, "simulate", progress) as bar:
         for first in range(0, total, chunk_samples):
             count = min(chunk_samples, total - first)
             angles, values, speed, torque = runner.chunk(first, count)
             yield _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque)
-            if bar is not None:
-                bar.update(count)
-    finally:
-        if bar is not None:
-            bar.close()
+            bar.update(count)
 
 
 def _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque) -> Record:
