@@ -85,9 +85,13 @@ def test_torque_step_from_input_schedule(paper_gearset, tmp_path):
     assert np.all(record.input_torque[record.time < 0.01] == 150)
     assert np.all(record.input_torque[record.time >= 0.01] == 300)
     before = simulate(paper_gearset, duration=0.02, antialias=False)
-    # Held inputs: the sample at t = 0.01 closes the last 150 N*m step.
+    # Held inputs: the sample at t = 0.01 closes the last 150 N*m step.  The two
+    # runs batch their mesh cycles differently (one call or two), so they agree
+    # to round-off (measured 5e-13 N of ~1e3 N), not bit for bit; a torque
+    # applied one step early would differ by about half the mesh force.
     same = record.time <= 0.01
-    assert np.array_equal(record.ring_mesh_force[same], before.ring_mesh_force[same])
+    scale = np.abs(before.ring_mesh_force).max()
+    assert np.abs(record.ring_mesh_force[same] - before.ring_mesh_force[same]).max() <= 1e-14 * scale * 100
     assert record.ring_mesh_force[-1].mean() > 1.5 * before.ring_mesh_force[-1].mean()
 
 
