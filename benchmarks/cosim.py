@@ -25,9 +25,9 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from planetfmu.config import GearSet  # noqa: E402
-from planetfmu.cosim import cosimulate  # noqa: E402
-from planetfmu.fmu_build import build_fmu, build_fmus  # noqa: E402
-from planetfmu.simulation import record_length  # noqa: E402
+from planetfmu.masters import cosimulate  # noqa: E402
+from planetfmu.fmi.build import build_fmu, build_fmus  # noqa: E402
+from planetfmu.runs.batch import record_length  # noqa: E402
 
 TRIVIAL = Path(__file__).resolve().parent / "trivial_fmus"
 

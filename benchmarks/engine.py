@@ -31,9 +31,9 @@ import numpy as np  # noqa: E402
 import scipy.integrate  # noqa: E402
 
 from planetfmu.config import GearSet  # noqa: E402
-from planetfmu.engine import Engine  # noqa: E402
-from planetfmu.kinematics import kinematics  # noqa: E402
-from planetfmu.simulation import record_length, simulate  # noqa: E402
+from planetfmu.dynamics.engine import Engine  # noqa: E402
+from planetfmu.dynamics.kinematics import kinematics  # noqa: E402
+from planetfmu.runs.batch import record_length, simulate  # noqa: E402
 
 
 def best_of(repeats: int, function) -> float:

@@ -13,8 +13,8 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
-fmi = importlib.import_module(LIBRARY + ".fmi_variables")
-streaming = importlib.import_module(LIBRARY + ".streaming")
+fmi = importlib.import_module(LIBRARY + ".fmi.variables")
+streaming = importlib.import_module(LIBRARY + ".runs.stream")
 errors = importlib.import_module(LIBRARY + ".errors")
 
 

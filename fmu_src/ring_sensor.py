@@ -12,8 +12,8 @@ from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
-fmi = importlib.import_module(LIBRARY + ".fmi_variables")
-sensor = importlib.import_module(LIBRARY + ".sensor")
+fmi = importlib.import_module(LIBRARY + ".fmi.variables")
+sensor = importlib.import_module(LIBRARY + ".signals.sensor")
 errors = importlib.import_module(LIBRARY + ".errors")
 
 

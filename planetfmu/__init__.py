@@ -10,24 +10,38 @@ or fmpy.  Typical use::
     record = pf.simulate(gearset, revolutions=16, coupling="paper")
     spectrum = pf.amplitude_spectrum(record.signal, 50e3, pf.kinematics(gearset).carrier_frequency_hz)
 
-The FMU tools live in their own modules so that importing the library needs
-neither pythonfmu nor fmpy: ``planetfmu.fmu_build`` (build the FMUs),
-``planetfmu.cosim`` (fmpy master), ``planetfmu.cosim_libcosim`` (libcosim),
-``planetfmu.cosim_ssp`` (fmpy's SSP runner), ``planetfmu.system_structure``
-(OSP and SSP descriptions).
+The package is layered along the data flow, each layer using only those
+before it:
+
+    config    -> the gear set, operating point and transducer, validated (SI)
+    dynamics  -> model matrices, mesh schedule, modes, modal data, exact engine
+    signals   -> sensor (eq. 2-3), anti-aliased acquisition, spectrum
+    runs      -> inputs, batch runs, the streaming gearbox, records and CSV
+    fmi       -> FMU variable lists, the FMU build, OSP/SSP system files
+    masters   -> the FMU chain under fmpy, libcosim and fmpy's SSP runner
+    reports   -> the paper's figures and Table 3
+    cli       -> the ``planetfmu`` command
+
+Importing the library needs neither pythonfmu nor fmpy; FMUs bundle the
+layers up to ``fmi``.  docs/ explains the model, its time conventions and the
+FMU interface.
 """
 
-from .acquisition import AntiAliasFilter
 from .config import Body, Damping, GearSet, Geometry, Mesh, Operation, Sensor, gearset_from_dict, load_config
-from .engine import Engine, Samples
-from .errors import ConfigError, InputError
-from .inputs import InputSchedule
-from .kinematics import Kinematics, kinematics
-from .modes import Mode, natural_modes
-from .sensor import attenuation, coupled_vibrations, modulation_functions, sensor_signal
-from .simulation import Record, iter_simulation, simulate
-from .spectrum import Line, Spectrum, amplitude_spectrum, sideband_lines
-from .streaming import GearboxStream
+from .dynamics import Engine, Kinematics, Mode, Samples, kinematics, natural_modes
+from .errors import ConfigError, FmuError, InputError
+from .runs import GearboxStream, InputSchedule, Record, iter_simulation, simulate
+from .signals import (
+    AntiAliasFilter,
+    Line,
+    Spectrum,
+    amplitude_spectrum,
+    attenuation,
+    coupled_vibrations,
+    modulation_functions,
+    sensor_signal,
+    sideband_lines,
+)
 
 __version__ = "0.1.0"
 
@@ -37,6 +51,7 @@ __all__ = [
     "ConfigError",
     "Damping",
     "Engine",
+    "FmuError",
     "GearboxStream",
     "GearSet",
     "Geometry",

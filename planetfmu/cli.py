@@ -16,17 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import _RPM, load_config
-from .cosim import FmuError
-from .csv_io import read_columns_csv, write_record_csv, write_rows_csv
-from .errors import ConfigError, InputError
-from .fmu_build import DEFAULT_FMU_DIR
-from .inputs import InputSchedule
-from .kinematics import carrier_speed, kinematics
-from .modes import natural_modes
-from .sensor import COUPLINGS
-from .simulation import DEFAULT_SAMPLE_RATE, iter_simulation, record_length
-from .spectrum import LINE_COLUMNS, amplitude_spectrum, lines_to_rows, sideband_lines
+from .config import RPM, load_config
+from .runs.csv_io import read_columns_csv, write_record_csv, write_rows_csv
+from .errors import ConfigError, FmuError, InputError
+from .fmi.build import DEFAULT_FMU_DIR
+from .runs.inputs import InputSchedule
+from .dynamics.kinematics import carrier_speed, kinematics
+from .dynamics.modes import natural_modes
+from .signals.sensor import COUPLINGS
+from .runs.batch import DEFAULT_SAMPLE_RATE, iter_simulation, record_length
+from .signals.spectrum import LINE_COLUMNS, amplitude_spectrum, lines_to_rows, sideband_lines
 
 __all__ = ["main", "main_exit"]
 
@@ -118,7 +117,7 @@ def _modes(args) -> None:
     gearset = load_config(args.config)
     if not math.isfinite(args.speed_rpm) or args.speed_rpm < 0:
         raise InputError(f"--speed-rpm must be a finite number >= 0, got {args.speed_rpm!r}")
-    modes = natural_modes(gearset, carrier_speed(gearset, args.speed_rpm * _RPM))
+    modes = natural_modes(gearset, carrier_speed(gearset, args.speed_rpm * RPM))
     if args.json:
         print(json.dumps({"modes": [asdict(m) for m in modes]}))
         return
@@ -150,16 +149,14 @@ def _simulate(args) -> None:
 
 
 def _cosim(args) -> None:
-    if args.master == "libcosim":
-        from .cosim_libcosim import iter_libcosim as runner
-    else:
-        from .cosim import iter_cosimulation as runner
-    _run_to_csv(args, runner, fmu_dir=args.fmu_dir)
+    from .masters import iter_cosimulation
+
+    _run_to_csv(args, iter_cosimulation, fmu_dir=args.fmu_dir, master=args.master)
 
 
 def _build_fmus(args) -> None:
-    from .fmu_build import build_fmus
-    from .system_structure import check_nanosecond_step, write_system_files
+    from .fmi.build import build_fmus
+    from .fmi.system_files import check_nanosecond_step, write_system_files
 
     gearset = load_config(args.config)
     built = build_fmus(gearset, args.out, force=args.force)
@@ -219,13 +216,13 @@ def _sidebands(args) -> None:
 
 
 def _paper(args) -> None:
-    from .paper import run_paper
+    from .reports.paper import run_paper
 
     gearset = load_config(args.config)
     if args.library:
         result = run_paper(args.out, gearset, progress=True)
     else:
-        from .cosim import cosimulate
+        from .masters import cosimulate
 
         def through_fmus(gs, **options):
             return cosimulate(gs, fmu_dir=args.fmu_dir, **options)

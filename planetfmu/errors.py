@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-__all__ = ["ConfigError", "InputError"]
+__all__ = ["ConfigError", "InputError", "FmuError"]
 
 
 class ConfigError(ValueError):
@@ -35,3 +35,7 @@ class ConfigError(ValueError):
 
 class InputError(ValueError):
     """A run-time input (speed, torque, step size, sample times) is invalid."""
+
+
+class FmuError(RuntimeError):
+    """An FMU call failed; the message holds the FMU's own log lines."""

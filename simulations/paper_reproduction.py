@@ -8,13 +8,13 @@ from __future__ import annotations
 import sys
 
 from planetfmu.config import GearSet
-from planetfmu.cosim import cosimulate
-from planetfmu.fmu_build import DEFAULT_FMU_DIR
-from planetfmu.paper import run_paper
+from planetfmu.masters import cosimulate
+from planetfmu.fmi.build import DEFAULT_FMU_DIR
+from planetfmu.reports.paper import run_paper
 
 
 def run(out_dir="results", *, revolutions=16.0, fmu_dir=DEFAULT_FMU_DIR, gearset=None, progress=True) -> dict:
-    """Write the reproduction into ``out_dir``; returns :func:`planetfmu.paper.run_paper`'s dict."""
+    """Write the reproduction into ``out_dir``; returns :func:`planetfmu.reports.paper.run_paper`'s dict."""
 
     def through_fmus(gs, **options):
         return cosimulate(gs, fmu_dir=fmu_dir, **options)

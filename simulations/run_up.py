@@ -13,10 +13,10 @@ import math
 import numpy as np
 
 from planetfmu.config import GearSet
-from planetfmu.cosim import cosimulate
-from planetfmu.fmu_build import DEFAULT_FMU_DIR
-from planetfmu.inputs import InputSchedule
-from planetfmu.kinematics import carrier_speed
+from planetfmu.masters import cosimulate
+from planetfmu.fmi.build import DEFAULT_FMU_DIR
+from planetfmu.runs.inputs import InputSchedule
+from planetfmu.dynamics.kinematics import carrier_speed
 
 
 def run(*, start_rpm=1000.0, end_rpm=2183.6, duration=0.2, hold=2e-3, fmu_dir=DEFAULT_FMU_DIR, gearset=None) -> dict:

@@ -8,10 +8,10 @@ from __future__ import annotations
 import math
 
 from planetfmu.config import GearSet
-from planetfmu.cosim import cosimulate
-from planetfmu.fmu_build import DEFAULT_FMU_DIR
-from planetfmu.kinematics import kinematics
-from planetfmu.spectrum import amplitude_spectrum, sideband_lines
+from planetfmu.masters import cosimulate
+from planetfmu.fmi.build import DEFAULT_FMU_DIR
+from planetfmu.dynamics.kinematics import kinematics
+from planetfmu.signals.spectrum import amplitude_spectrum, sideband_lines
 
 RULES = {"paper": "paper_rule", "per-planet": "per_planet_rule"}
 

@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from planetfmu.config import GearSet
-from planetfmu.cosim import cosimulate
-from planetfmu.fmu_build import DEFAULT_FMU_DIR
-from planetfmu.inputs import InputSchedule
+from planetfmu.masters import cosimulate
+from planetfmu.fmi.build import DEFAULT_FMU_DIR
+from planetfmu.runs.inputs import InputSchedule
 
 
 def run(*, duration=0.4, step_time=0.2, torque_before=150.0, torque_after=300.0, fmu_dir=DEFAULT_FMU_DIR, gearset=None) -> dict:

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from planetfmu.kinematics import carrier_speed
-from planetfmu.mesh_stiffness import MeshSchedule
-from planetfmu.model import StructuralModel
+from planetfmu.dynamics.kinematics import carrier_speed
+from planetfmu.dynamics.mesh_schedule import MeshSchedule
+from planetfmu.dynamics.model import StructuralModel
 
 
 def switching_times(schedule: MeshSchedule, phase0: float, f_mesh: float, duration: float) -> np.ndarray:

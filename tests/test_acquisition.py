@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from planetfmu.acquisition import AntiAliasFilter, Decimator
+from planetfmu.signals.acquisition import AntiAliasFilter, Decimator
 from planetfmu.errors import InputError
 
 

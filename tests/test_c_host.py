@@ -16,8 +16,8 @@ pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
 
 from planetfmu.config import GearSet  # noqa: E402
-from planetfmu.fmu_build import build_fmus  # noqa: E402
-from planetfmu.simulation import simulate  # noqa: E402
+from planetfmu.fmi.build import build_fmus  # noqa: E402
+from planetfmu.runs.batch import simulate  # noqa: E402
 
 HOST_SOURCE = Path(__file__).parent / "c_host" / "fmu_host.c"
 

@@ -112,7 +112,7 @@ def test_round_trip_through_schema_dict(paper_gearset):
     "data, fragment",
     [
         ({"gearset": {"ring_teeth": 95}}, "ring_teeth must equal sun_teeth + 2*planet_teeth"),
-        ({"gearset": {"planets": 5}}, "must be an integer for equally spaced planets"),
+        ({"gearset": {"planets": 5}}, "gearset.planets must divide sun_teeth + ring_teeth for equally spaced planets"),
         ({"gearset": {"planets": 0}}, "gearset.planets must be >= 1"),
         ({"sun": {"mass": 0}}, "sun.mass must be > 0"),
         ({"planet": {"mass": -1.0}}, "planet.mass must be > 0"),

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from planetfmu.config import Mesh
-from planetfmu.engine import Engine
+from planetfmu.dynamics.engine import Engine
 from planetfmu.errors import InputError
-from planetfmu.kinematics import kinematics
+from planetfmu.dynamics.kinematics import kinematics
 from reference_integrator import reference_outputs
 
 

@@ -21,9 +21,11 @@ fmpy = pytest.importorskip("fmpy")
 from fmpy import extract  # noqa: E402
 
 from planetfmu.config import GearSet  # noqa: E402
-from planetfmu.cosim import FmuError, FmuInstance, cosimulate  # noqa: E402
-from planetfmu.fmu_build import build_fmus  # noqa: E402
-from planetfmu.simulation import simulate  # noqa: E402
+from planetfmu.errors import FmuError
+from planetfmu.masters import cosimulate
+from planetfmu.masters.fmu_instance import FmuInstance  # noqa: E402
+from planetfmu.fmi.build import build_fmus  # noqa: E402
+from planetfmu.runs.batch import simulate  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -170,7 +172,7 @@ def test_sensor_instances_are_independent(fmus):
     import math as m
 
     from planetfmu.config import Sensor
-    from planetfmu.sensor import transducer_sample
+    from planetfmu.signals.sensor import transducer_sample
 
     a = start(fmus, "sensor", "a", parameters={"sensor_angle": 0.3})
     b = start(fmus, "sensor", "b", parameters={"sensor_angle": 2.0})

@@ -15,13 +15,13 @@ from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from planetfmu.config import GearSet, Geometry, Operation  # noqa: E402
-from planetfmu.cosim import cosimulate  # noqa: E402
-from planetfmu.fmi_variables import gearbox_variables, sensor_variables  # noqa: E402
-from planetfmu.fmu_build import build_fmus  # noqa: E402
-from planetfmu.inputs import InputSchedule  # noqa: E402
-from planetfmu.kinematics import kinematics  # noqa: E402
-from planetfmu.simulation import simulate  # noqa: E402
-from planetfmu.spectrum import amplitude_spectrum, sideband_lines  # noqa: E402
+from planetfmu.masters import cosimulate  # noqa: E402
+from planetfmu.fmi.variables import gearbox_variables, sensor_variables  # noqa: E402
+from planetfmu.fmi.build import build_fmus  # noqa: E402
+from planetfmu.runs.inputs import InputSchedule  # noqa: E402
+from planetfmu.dynamics.kinematics import kinematics  # noqa: E402
+from planetfmu.runs.batch import simulate  # noqa: E402
+from planetfmu.signals.spectrum import amplitude_spectrum, sideband_lines  # noqa: E402
 
 
 def rel_rms(a, b):
@@ -200,7 +200,7 @@ def test_cli_build_fmus_and_cosim(tmp_path, capsys):
 def test_fmu_state_restores_bit_identically(fmu_dir, antialias):
     # Save at t1, run to t2, restore, run again: identical; the same through
     # serialize/deserialize into a fresh instance.
-    from planetfmu.cosim import FmuInstance
+    from planetfmu.masters.fmu_instance import FmuInstance
 
     def start(name):
         instance = FmuInstance(fmu_dir / "PlanetaryGearbox.fmu", name)
@@ -245,7 +245,8 @@ def test_fmus_declare_state_capabilities(fmu_dir):
 
 
 def test_state_saved_after_a_refused_step_restores(fmu_dir):
-    from planetfmu.cosim import FmuError, FmuInstance
+    from planetfmu.errors import FmuError
+    from planetfmu.masters.fmu_instance import FmuInstance
 
     instance = FmuInstance(fmu_dir / "PlanetaryGearbox.fmu", "refused")
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from planetfmu.kinematics import kinematics
+from planetfmu.dynamics.kinematics import kinematics
 
 
 def test_paper_frequencies(paper_gearset):

@@ -10,13 +10,13 @@ import pytest
 
 pytest.importorskip("libcosimpy")
 from planetfmu.config import GearSet  # noqa: E402
-from planetfmu.cosim import cosimulate  # noqa: E402
-from planetfmu.cosim_libcosim import iter_libcosim  # noqa: E402
-from planetfmu.cosim_ssp import simulate_ssp_fmpy  # noqa: E402
-from planetfmu.fmu_build import build_fmus  # noqa: E402
-from planetfmu.inputs import InputSchedule  # noqa: E402
-from planetfmu.simulation import Record  # noqa: E402
-from planetfmu.system_structure import write_system_files  # noqa: E402
+from planetfmu.masters import cosimulate  # noqa: E402
+from planetfmu.masters.libcosim_master import iter_run as iter_libcosim  # noqa: E402
+from planetfmu.masters.ssp_master import simulate_ssp_fmpy  # noqa: E402
+from planetfmu.fmi.build import build_fmus  # noqa: E402
+from planetfmu.runs.inputs import InputSchedule  # noqa: E402
+from planetfmu.runs.batch import Record  # noqa: E402
+from planetfmu.fmi.system_files import write_system_files  # noqa: E402
 
 STEP = 2e-5
 
@@ -151,7 +151,7 @@ def test_libcosim_applies_the_ssp_parameter_set(fmu_dir, tmp_path):
 
 
 def test_refused_steps_are_reported_with_the_fmu_message(fmu_dir):
-    from planetfmu.cosim import FmuError
+    from planetfmu.errors import FmuError
 
     # 20000 rad/s is past the stability limit: the gearbox refuses that step.
     bad = InputSchedule(np.array([0.0, 1e-3]), np.array([228.7, 20000.0]), np.array([150.0, 150.0]))

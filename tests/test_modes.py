@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import lin_parker_gearset
-from planetfmu.modes import natural_modes
+from planetfmu.dynamics.modes import natural_modes
 
 # Lin & Parker 1999, J. Vib. Acoust. 121:316-321, natural frequencies (Hz) of
 # their example system (REFERENCE.md section 2).

@@ -6,7 +6,7 @@ import csv
 
 import pytest
 
-from planetfmu.paper import run_paper
+from planetfmu.reports.paper import run_paper
 
 FIGURES = [
     "fig02_mesh_stiffness.png",

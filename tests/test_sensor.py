@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from planetfmu.config import Sensor
-from planetfmu.sensor import attenuation, coupled_vibrations, modulation_functions, sensor_signal
+from planetfmu.signals.sensor import attenuation, coupled_vibrations, modulation_functions, sensor_signal
 
 
 def test_closest_and_farthest_values():
@@ -83,7 +83,7 @@ def test_any_transducer_angle_rotates_the_pattern():
 
 @pytest.mark.parametrize("window", ["distance", "hann"])
 def test_scalar_transducer_equals_the_array_form(window):
-    from planetfmu.sensor import transducer_sample
+    from planetfmu.signals.sensor import transducer_sample
 
     sensor = Sensor(window=window, hann_alpha=0.9, hann_beta=0.7, angle=1.1)
     rng = np.random.default_rng(3)

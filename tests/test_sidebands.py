@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from planetfmu.kinematics import kinematics
-from planetfmu.sensor import coupled_vibrations, sensor_signal
-from planetfmu.simulation import simulate
-from planetfmu.spectrum import amplitude_spectrum, sideband_lines
+from planetfmu.dynamics.kinematics import kinematics
+from planetfmu.signals.sensor import coupled_vibrations, sensor_signal
+from planetfmu.runs.batch import simulate
+from planetfmu.signals.spectrum import amplitude_spectrum, sideband_lines
 
 # The paper's Table 3 (Hz): H2 = 3000 Hz and its +/-4, 8, 12 f_c sidebands.
 TABLE3_AROUND_3000 = [2871, 2914, 2957, 3000, 3043, 3086, 3129]

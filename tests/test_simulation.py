@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from planetfmu.errors import InputError
-from planetfmu.inputs import InputSchedule
-from planetfmu.kinematics import kinematics
-from planetfmu.simulation import record_length, simulate
+from planetfmu.runs.inputs import InputSchedule
+from planetfmu.dynamics.kinematics import kinematics
+from planetfmu.runs.batch import record_length, simulate
 
 
 def test_default_record_is_16_revolutions_at_50_khz(paper_gearset):
@@ -52,7 +52,7 @@ def test_acquisition_converges_to_the_unaliased_signal(paper_gearset):
     # Point samples at 50 kHz are badly aliased (mesh harmonic 51 folds onto
     # 1000 Hz).  Point samples at a rate R alias less, as 1/R; their content
     # below 5 kHz must approach the 50 kHz anti-aliased record.
-    from planetfmu.engine import Engine
+    from planetfmu.dynamics.engine import Engine
 
     duration = 0.1
     acquired = _low_pass(simulate(paper_gearset, duration=duration).ring_acc_y, 50e3)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from planetfmu.config import GearSet
-from planetfmu.fmu_build import build_fmus
-from planetfmu.kinematics import carrier_speed
+from planetfmu.fmi.build import build_fmus
+from planetfmu.dynamics.kinematics import carrier_speed
 
 SIMULATIONS = Path(__file__).resolve().parent.parent / "simulations"
 

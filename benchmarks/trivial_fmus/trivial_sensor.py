@@ -6,7 +6,7 @@ import pythonfmu
 from pythonfmu import Fmi2Slave
 
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
-fmi = importlib.import_module(LIBRARY + ".fmi_variables")
+fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 
 
 class RingSensor(Fmi2Slave):

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import GearSet
+from ..config import GearSet
 
 __all__ = ["StructuralModel", "CENTRAL_BODIES", "RIGID_BODY_FRACTION"]
 

@@ -1,7 +1,7 @@
 """Reproduce the paper's figures 2, 5, 7 and 9-15 and its Table 3.
 
 :func:`run_paper` runs the engine once, derives both transducer couplings
-(:mod:`planetfmu.sensor`) from the same record and writes PNG figures,
+(:mod:`planetfmu.signals.sensor`) from the same record and writes PNG figures,
 ``table3.csv`` and ``report.md`` into one directory.
 
 Levels in dB are 20*log10 of a line's amplitude over the strongest line of
@@ -21,12 +21,12 @@ import numpy as np
 from matplotlib.figure import Figure  # renders through Agg, no pyplot global state
 from tqdm import tqdm
 
-from .config import GearSet
-from .kinematics import Kinematics, kinematics
-from .mesh_stiffness import MeshSchedule
-from .sensor import COUPLINGS, attenuation, coupled_vibrations, modulation_functions, sensor_signal
-from .simulation import simulate
-from .spectrum import amplitude_spectrum, sideband_lines
+from ..config import GearSet
+from ..dynamics.kinematics import Kinematics, kinematics
+from ..dynamics.mesh_schedule import MeshSchedule
+from ..signals.sensor import COUPLINGS, attenuation, coupled_vibrations, modulation_functions, sensor_signal
+from ..runs.batch import simulate
+from ..signals.spectrum import amplitude_spectrum, sideband_lines
 
 __all__ = ["run_paper", "PAPER_TABLE3"]
 
@@ -458,8 +458,8 @@ def run_paper(
         Record length in carrier revolutions (-); the spectrum uses the whole ones.
     runner : callable, optional
         ``runner(gearset, revolutions=, sample_rate=, coupling=, progress=)``
-        returning a :class:`~planetfmu.simulation.Record`; default
-        :func:`~planetfmu.simulation.simulate`.  The CLI passes the FMU master.
+        returning a :class:`~planetfmu.runs.batch.Record`; default
+        :func:`~planetfmu.runs.batch.simulate`.  The CLI passes the FMU master.
     source : str
         What ``runner`` is, for the report.
 
@@ -467,8 +467,8 @@ def run_paper(
     -------
     dict
         ``figures`` (list of Path), ``table`` and ``report`` (Path), ``lines``
-        (coupling -> list of :class:`~planetfmu.spectrum.Line`, harmonics 1-3,
-        m = -12..12) and ``records`` (coupling -> :class:`~planetfmu.simulation.Record`).
+        (coupling -> list of :class:`~planetfmu.signals.spectrum.Line`, harmonics 1-3,
+        m = -12..12) and ``records`` (coupling -> :class:`~planetfmu.runs.batch.Record`).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

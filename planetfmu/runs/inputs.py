@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import GearSet
-from .errors import InputError
+from ..config import GearSet
+from ..errors import InputError
 
 __all__ = ["InputSchedule", "INPUT_COLUMNS"]
 

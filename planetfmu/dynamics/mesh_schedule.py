@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import GearSet
+from ..config import GearSet
 
 __all__ = ["MeshSchedule"]
 

@@ -16,15 +16,14 @@ built (it sets the variable list).
 from __future__ import annotations
 
 import json
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import Body, Damping, GearSet, Geometry, Mesh, Sensor, gearset_from_dict, gearset_to_dict
-from .engine import output_names
-from .errors import ConfigError
+from ..config import Body, Damping, GearSet, Geometry, Mesh, Problem, Sensor, gearset_from_dict, gearset_to_dict
+from ..dynamics.engine import output_names
+from ..errors import ConfigError
 
 __all__ = [
     "VariableSpec",
@@ -195,30 +194,30 @@ def sensor_variables(gearset: GearSet) -> list[VariableSpec]:
     return specs
 
 
-_SCHEMA_TO_FMU = [
-    (re.compile(r"\bgearset\.(\w+)"), r"\1"),
-    (re.compile(r"\bmesh\.(sun_planet|ring_planet)\.(\w+)"), r"mesh_\1_\2"),
-    (re.compile(r"\b(sun|planet|ring|carrier|damping)\.(\w+)"), r"\1_\2"),
-    (re.compile(r"\bsensor\.angle\b"), "sensor_angle"),
-    (re.compile(r"\bsensor\.(\w+)"), r"\1"),
-]
+def fmu_name(field: str | None) -> str | None:
+    """The FMU variable that carries the TOML-schema field ``field`` (e.g. "sun.mass" -> "sun_mass").
 
-
-def fmu_problem_names(problems) -> list[str]:
-    """Rewrite TOML-schema names in problems ("sun.mass") as FMU variable names ("sun_mass")."""
-    out = []
-    for problem in problems:
-        for pattern, replacement in _SCHEMA_TO_FMU:
-            problem = pattern.sub(replacement, problem)
-        out.append(problem)
-    return out
+    The naming rule of this module: ``[gearset]`` keys as they are, the
+    ``[sensor]`` keys as they are (but ``angle`` is ``sensor_angle``), the
+    operating point as the gearbox inputs, every other section as a prefix.
+    """
+    if field is None:
+        return None
+    section, _, key = field.rpartition(".")
+    if section == "gearset":
+        return key
+    if section == "sensor":
+        return "sensor_angle" if key == "angle" else key
+    if section == "operation":
+        return {"input_speed_rpm": "input_speed"}.get(key, key)
+    return f"{section.replace('.', '_')}_{key}"
 
 
 def _validated(build):
     try:
         return build()
     except ConfigError as error:
-        raise ConfigError(fmu_problem_names(error.problems)) from None
+        raise ConfigError([p.renamed(fmu_name) if isinstance(p, Problem) else p for p in error.problems]) from None
 
 
 def gearset_from_parameters(values: Mapping[str, Any], base: GearSet) -> GearSet:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.signal
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["AntiAliasFilter", "Decimator"]
 

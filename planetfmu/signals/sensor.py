@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from .config import Sensor
+from ..config import Sensor
 
 __all__ = [
     "COUPLINGS",

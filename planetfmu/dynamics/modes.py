@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .config import GearSet
-from .errors import InputError
+from ..config import GearSet
+from ..errors import InputError
 from .model import CENTRAL_BODIES, RIGID_BODY_FRACTION, StructuralModel
 
 __all__ = ["Mode", "natural_modes", "MODE_TYPES"]

@@ -19,32 +19,18 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import GearSet
-from .errors import InputError
-from .fmi_variables import CONFIG_FILE, config_json
+from ..config import GearSet
+from ..errors import InputError
+from .variables import CONFIG_FILE, config_json
 
 __all__ = ["FMU_SCRIPTS", "build_fmus", "build_fmu", "BuiltFmus", "DEFAULT_FMU_DIR"]
 
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 FMU_SCRIPTS = {"PlanetaryGearbox": "planetary_gearbox.py", "RingSensor": "ring_sensor.py"}
-# The physics and signal processing an FMU needs; no CLI, plotting, building or masters.
-_BUNDLED_MODULES = (
-    "__init__.py",
-    "acquisition.py",
-    "config.py",
-    "engine.py",
-    "errors.py",
-    "fmi_variables.py",
-    "inputs.py",
-    "kinematics.py",
-    "mesh_stiffness.py",
-    "model.py",
-    "modes.py",
-    "sensor.py",
-    "simulation.py",
-    "spectrum.py",
-    "streaming.py",
-)
+# What an FMU bundles: the library's layers up to its FMI interface, whole
+# subpackages; never the masters, reports or CLI (they need fmpy, matplotlib).
+_BUNDLED_PACKAGES = ("config", "dynamics", "signals", "runs", "fmi")
+_BUNDLED_FILES = ("__init__.py", "errors.py")
 _LIBRARY_LINE = re.compile(r'^LIBRARY = "planetfmu".*$', re.MULTILINE)
 
 
@@ -67,13 +53,23 @@ def _fmu_source_dir() -> Path:
 def _digest(name: str, script: str, config: str) -> str:
     import pythonfmu
 
-    library = Path(__file__).parent
+    library = Path(__file__).resolve().parent.parent
     h = hashlib.sha256()
     for part in (name, script, config, pythonfmu.__version__):
         h.update(part.encode())
-    for module in _BUNDLED_MODULES:
-        h.update((library / module).read_bytes())
+    for relative in _bundled_sources():
+        h.update(str(relative).encode())
+        h.update((library / relative).read_bytes())
     return h.hexdigest()[:12]
+
+
+def _bundled_sources() -> list[Path]:
+    """The library's source files an FMU carries, relative to the package, sorted."""
+    library = Path(__file__).resolve().parent.parent
+    files = [Path(name) for name in _BUNDLED_FILES]
+    for package in _BUNDLED_PACKAGES:
+        files += sorted(path.relative_to(library) for path in (library / package).rglob("*.py"))
+    return files
 
 
 def _bundled_module(fmu_path: Path) -> str | None:
@@ -111,8 +107,10 @@ def _build_one(name: str, script_path: Path, gearset_json: str, out_dir: Path, f
         script_path.write_text(_LIBRARY_LINE.sub(f'LIBRARY = "{package}"', script), encoding="utf-8")
         library = staging / package
         library.mkdir()
-        for file in _BUNDLED_MODULES:
-            shutil.copy2(Path(__file__).parent / file, library / file)
+        source = Path(__file__).resolve().parent.parent
+        for relative in _bundled_sources():
+            (library / relative).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source / relative, library / relative)
         config = staging / CONFIG_FILE
         config.write_text(gearset_json, encoding="utf-8")
         out_dir.mkdir(parents=True, exist_ok=True)

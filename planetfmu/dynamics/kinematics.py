@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .config import GearSet
+from ..config import GearSet
 
 __all__ = ["Kinematics", "kinematics", "carrier_speed"]
 

@@ -8,7 +8,7 @@ the sensor, so the sensor sees the gearbox outputs of the same instant.
 ``per-planet`` wires ``v_i`` to ``v_i``.
 
 Without anti-aliasing the outputs after the step ending at t_k are the record
-at t_k (t_0 after initialisation), exactly as :func:`planetfmu.simulation.simulate`
+at t_k (t_0 after initialisation), exactly as :func:`planetfmu.runs.batch.simulate`
 samples.  With anti-aliasing the gearbox acquires like a DAQ and its outputs
 lag by D = ``acquisition_delay_steps``; the master labels the outputs after
 the step ending at t_k with t_{k-D} and runs D steps past the end, which
@@ -17,144 +17,33 @@ reproduces simulate()'s zero-delay record.
 
 from __future__ import annotations
 
-import itertools
-import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from .config import GearSet
-from .engine import output_names
-from .errors import InputError
-from .fmi_variables import gearbox_variables, sensor_variables, WINDOW_CODES
-from .fmu_build import DEFAULT_FMU_DIR, build_fmus
-from .inputs import InputSchedule
-from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
+from ..config import GearSet
+from ..dynamics.engine import output_names
+from ..errors import InputError
+from .fmu_instance import FmuInstance
+from ..fmi.variables import gearbox_variables, sensor_variables, WINDOW_CODES
+from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
+from ..runs.inputs import InputSchedule
+from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 
-__all__ = ["cosimulate", "iter_cosimulation", "FmuError", "FmuInstance"]
-
-
-class FmuError(RuntimeError):
-    """An FMU call failed; the message holds the FMU's own log lines."""
-
-
-class FmuInstance:
-    """One instantiated FMU with name-based access and its log collected.
-
-    Parameters
-    ----------
-    path : Path
-        The .fmu file.
-    instance_name : str
-    unzipped : Path, optional
-        An existing extraction of ``path`` to share (kept on close); by
-        default the FMU is extracted into a temporary folder removed on close.
-    """
-
-    def __init__(self, path: Path, instance_name: str, unzipped: Path | None = None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        # fmpy's logger proxy keeps one Python logger per process, so messages of
-        # all instances reach the last one installed: route them by a unique name.
-        instance_name = f"{instance_name}#{next(_INSTANCE_NUMBERS)}"
-        self.path = Path(path)
-        self.description = read_model_description(str(self.path))
-        self._owns_folder = unzipped is None
-        self._unzipped = str(unzipped) if unzipped else extract(str(self.path), tempfile.mkdtemp(prefix="planetfmu_fmu_"))
-        self.variables = {v.name: v for v in self.description.modelVariables}
-        self.log: list[str] = []
-        self.fmu = FMU2Slave(
-            guid=self.description.guid,
-            unzipDirectory=self._unzipped,
-            modelIdentifier=self.description.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
-        _LOGS[instance_name] = self.log
-        self.fmu.instantiate(loggingOn=True, callbacks=self._callbacks())
-
-    def _callbacks(self):
-        from ctypes import byref
-
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
-        from fmpy.logging import addLoggerProxy
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(_route_log_message)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))
-        self._keep_alive = callbacks  # ctypes callbacks must outlive the instance
-        return callbacks
-
-    def refs(self, names) -> list[int]:
-        """Value references of the variables ``names``."""
-        try:
-            return [self.variables[name].valueReference for name in names]
-        except KeyError as error:
-            raise InputError(f"{self.path.name} has no variable {error.args[0]!r}") from None
-
-    def set(self, values: dict) -> None:
-        """Set variables by name; the type comes from the model description."""
-        groups: dict[str, tuple[list, list]] = {}
-        for name, value in values.items():
-            kind = self.variables[name].type
-            refs, vals = groups.setdefault(kind, ([], []))
-            refs.append(self.variables[name].valueReference)
-            vals.append(value)
-        setters = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}
-        for kind, (refs, vals) in groups.items():
-            self.call(setters[kind], refs, vals)
-
-    def call(self, function, *args):
-        """Call an FMI function; failures raise FmuError with the FMU's log."""
-        from fmpy.fmi1 import FMICallException
-
-        logged = len(self.log)
-        try:
-            return function(*args)
-        except FMICallException as error:
-            detail = "; ".join(self.log[logged:]) or "no message logged"
-            raise FmuError(f"{self.path.name}: {error} {detail}") from None
-
-    def close(self) -> None:
-        try:
-            self.fmu.terminate()
-        except Exception:  # already failed or not initialised: freeing is what matters
-            pass
-        self.fmu.freeInstance()
-        _LOGS.pop(self.fmu.instanceName, None)
-        if self._owns_folder:
-            shutil.rmtree(self._unzipped, ignore_errors=True)
-
-
-_INSTANCE_NUMBERS = itertools.count(1)
-_LOGS: dict[str, list[str]] = {}  # instance name -> its log lines
-
-
-def _route_log_message(component, instance, status, category, message) -> None:
-    name = instance.decode("utf-8", "replace") if instance else ""
-    _LOGS.setdefault(name, []).append(message.decode("utf-8", "replace"))
+__all__ = ["run", "iter_run"]
 
 
 def _parameters(specs) -> dict:
     return {spec.name: spec.start for spec in specs if spec.causality == "parameter"}
 
 
-def cosimulate(gearset: GearSet, **options) -> Record:
-    """Run the FMU chain and return the whole record; options of :func:`iter_cosimulation`."""
-    return Record.concatenate(list(iter_cosimulation(gearset, **options)))
+def run(gearset: GearSet, **options) -> Record:
+    """Run the FMU chain and return the whole record; options of :func:`iter_run`."""
+    return Record.concatenate(list(iter_run(gearset, **options)))
 
 
-def iter_cosimulation(
+def iter_run(
     gearset: GearSet,
     *,
     duration: float | None = None,
@@ -170,7 +59,7 @@ def iter_cosimulation(
 ) -> Iterator[Record]:
     """Co-simulate the two FMUs with fmpy and yield the record in chunks.
 
-    Options as :func:`planetfmu.simulation.iter_simulation` (the FMUs always
+    Options as :func:`planetfmu.runs.batch.iter_simulation` (the FMUs always
     start on the periodic steady state, so there is no ``start``); ``fmu_dir`` is
     where the FMUs are built (only if their sources or gear set changed);
     ``fmus`` (gearbox, sensor) runs other FMUs with the same variables instead.

@@ -5,31 +5,29 @@ chunk, for long runs written straight to CSV); :func:`simulate` joins them.
 
 Sampling: output instants are t_k = k/fs, k = 0..K-1 (computed as k/fs, never
 by repeated addition).  Inputs are sampled at t_k and held over [t_k, t_k+1/fs)
-(see :mod:`planetfmu.inputs`).  With ``antialias`` (default) every engine
-channel goes through :mod:`planetfmu.acquisition`; otherwise it is point
+(see :mod:`planetfmu.runs.inputs`).  With ``antialias`` (default) every engine
+channel goes through :mod:`planetfmu.signals.acquisition`; otherwise it is point
 sampled at t_k, as the value at the end of the step [t_{k-1}, t_k] (a sample
 exactly at a switching instant takes the stiffness that starts there).  The
 carrier angle is exact at t_k, and the transducer model
-(:mod:`planetfmu.sensor`) combines the sampled channels at t_k.
+(:mod:`planetfmu.signals.sensor`) combines the sampled channels at t_k.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
-
 import numpy as np
 
-from .acquisition import AntiAliasFilter, Decimator
-from .config import GearSet
-from .engine import START_STATES, Engine
-from .errors import InputError
+from ..signals.acquisition import AntiAliasFilter, Decimator
+from ..config import GearSet
+from ..dynamics.engine import START_STATES, Engine
+from .record import Record
+from ..errors import InputError
 from .inputs import InputSchedule, check_positive
-from .kinematics import carrier_speed, kinematics
-from .sensor import COUPLINGS, coupled_vibrations, modulation_functions, sensor_signal
+from ..dynamics.kinematics import carrier_speed, kinematics
+from ..signals.sensor import COUPLINGS, coupled_vibrations, modulation_functions, sensor_signal
 
 __all__ = [
-    "Record",
     "simulate",
     "iter_simulation",
     "record_length",
@@ -41,89 +39,6 @@ __all__ = [
 DEFAULT_REVOLUTIONS = 16.0
 DEFAULT_SAMPLE_RATE = 50e3  # Hz, the paper's
 _CHUNK_SAMPLES = 8192
-
-
-@dataclass(frozen=True, eq=False)
-class Record:
-    """Sampled outputs of a run (or of one chunk of it).
-
-    Attributes
-    ----------
-    time : ndarray (K,)
-        Sample instants (s).
-    signal : ndarray (K,)
-        Transducer acceleration, eq. (3) scaled by (R_r - R_c) (m/s^2).
-    ring_acc_x, ring_acc_y : ndarray (K,)
-        Ring acceleration in the carrier frame (m/s^2).
-    carrier_angle : ndarray (K,)
-        Carrier angle in the fixed frame, unwrapped (rad).
-    v : ndarray (K, N)
-        Each planet's contribution v_i (m/s^2).
-    mf : ndarray (K, N)
-        Modulation function of each planet (1/m).
-    sun_mesh_force, ring_mesh_force : ndarray (K, N)
-        Mesh forces of each planet (N).
-    input_speed, input_torque : ndarray (K,)
-        Sun speed (rad/s) and torque (N*m) held from each sample on.
-    """
-
-    time: np.ndarray
-    signal: np.ndarray
-    ring_acc_x: np.ndarray
-    ring_acc_y: np.ndarray
-    carrier_angle: np.ndarray
-    v: np.ndarray
-    mf: np.ndarray
-    sun_mesh_force: np.ndarray
-    ring_mesh_force: np.ndarray
-    input_speed: np.ndarray
-    input_torque: np.ndarray
-
-    @property
-    def planets(self) -> int:
-        return self.v.shape[1]
-
-    @property
-    def sample_rate(self) -> float:
-        """Sample rate (Hz), from the first two instants."""
-        return 1.0 / (self.time[1] - self.time[0])
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """The CSV columns: time, signal, ring_acc_x, ring_acc_y, carrier_angle, v_1..v_N, mf_1..mf_N."""
-        out = {
-            "time": self.time,
-            "signal": self.signal,
-            "ring_acc_x": self.ring_acc_x,
-            "ring_acc_y": self.ring_acc_y,
-            "carrier_angle": self.carrier_angle,
-        }
-        out.update({f"v_{i + 1}": self.v[:, i] for i in range(self.planets)})
-        out.update({f"mf_{i + 1}": self.mf[:, i] for i in range(self.planets)})
-        return out
-
-    @classmethod
-    def from_channels(cls, time, carrier_angle, channels, mf, signal, input_speed, input_torque) -> "Record":
-        """A record from engine channels (columns as :func:`planetfmu.engine.output_names`)."""
-        channels = np.asarray(channels)
-        n = (channels.shape[1] - 2) // 3
-        return cls(
-            time=time,
-            signal=signal,
-            ring_acc_x=channels[:, 0],
-            ring_acc_y=channels[:, 1],
-            carrier_angle=carrier_angle,
-            v=channels[:, 2 + 2 * n :],
-            mf=mf,
-            sun_mesh_force=channels[:, 2 : 2 + n],
-            ring_mesh_force=channels[:, 2 + n : 2 + 2 * n],
-            input_speed=input_speed,
-            input_torque=input_torque,
-        )
-
-    @classmethod
-    def concatenate(cls, parts: list["Record"]) -> "Record":
-        names = [f for f in cls.__dataclass_fields__]
-        return cls(**{name: np.concatenate([getattr(p, name) for p in parts]) for name in names})
 
 
 def record_length(
@@ -235,7 +150,7 @@ def iter_simulation(
     sample_rate : float
         Output sample rate fs (Hz), default 50 kHz.
     coupling : {"paper", "per-planet"}
-        What eq. (3) modulates (see :mod:`planetfmu.sensor`).
+        What eq. (3) modulates (see :mod:`planetfmu.signals.sensor`).
     antialias : bool
         Anti-aliased acquisition (default) or plain point samples.
     inputs : InputSchedule, optional

@@ -25,10 +25,10 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 from xml.dom import minidom
 
-from .config import GearSet
-from .errors import InputError
-from .fmi_variables import VariableSpec, gearbox_variables, sensor_variables
-from .sensor import COUPLINGS
+from ..config import GearSet
+from ..errors import InputError
+from .variables import VariableSpec, gearbox_variables, sensor_variables
+from ..signals.sensor import COUPLINGS
 
 __all__ = ["write_system_files", "connections", "osp_structure", "check_nanosecond_step", "SSD_NAMESPACES"]
 
@@ -163,7 +163,7 @@ def write_system_files(
     """Write the OSP structures and SSP packages of both couplings into ``fmu_dir``.
 
     ``fmu_dir`` must hold PlanetaryGearbox.fmu and RingSensor.fmu (see
-    :func:`planetfmu.fmu_build.build_fmus`).  ``step_size`` (s) is the
+    :func:`planetfmu.fmi.build.build_fmus`).  ``step_size`` (s) is the
     communication step the descriptions state; ``antialias`` the gearbox's
     acquisition setting.  Returns the written paths.
     """

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["Spectrum", "Line", "amplitude_spectrum", "sideband_lines", "lines_to_rows", "LINE_COLUMNS"]
 

@@ -1,10 +1,10 @@
 """One communication step at a time: the gearbox as a co-simulation component sees it.
 
-:class:`GearboxStream` wraps an :class:`~planetfmu.engine.Engine` for a
+:class:`GearboxStream` wraps an :class:`~planetfmu.dynamics.engine.Engine` for a
 fixed-step master: each :meth:`GearboxStream.step` holds the inputs over the
 step and returns the outputs at its end.
 
-With ``antialias`` the outputs are acquired like :mod:`planetfmu.acquisition`
+With ``antialias`` the outputs are acquired like :mod:`planetfmu.signals.acquisition`
 does for a batch record, but causally: exact interval means at L times the
 communication rate, then the same FIR, one output per step.  A causal
 linear-phase filter delays by half its length, so the outputs after the step
@@ -14,7 +14,7 @@ On the first step the stream learns h and fills the filter from the settled
 state 2*D steps earlier (inputs held at their first values), so every output
 is valid.  A master that labels the outputs after step k with
 t_k + h - D*h, and runs D steps past its end, gets exactly the batch record
-of :func:`planetfmu.simulation.simulate` (for the default periodic start: a
+of :func:`planetfmu.runs.batch.simulate` (for the default periodic start: a
 ``static`` or ``rest`` start state applies where each path's engine starts,
 2*D steps before t = 0 here, D steps before in the batch record).
 """
@@ -26,11 +26,11 @@ from collections import deque
 
 import numpy as np
 
-from .acquisition import AntiAliasFilter
-from .config import GearSet
-from .engine import Engine
-from .errors import InputError
-from .kinematics import carrier_speed, kinematics
+from ..signals.acquisition import AntiAliasFilter
+from ..config import GearSet
+from ..dynamics.engine import Engine
+from ..errors import InputError
+from ..dynamics.kinematics import carrier_speed, kinematics
 
 __all__ = ["GearboxStream", "StreamOutputs"]
 

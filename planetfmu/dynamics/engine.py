@@ -13,15 +13,10 @@ The mesh phase is integrated from the speed, which (like the torque) is held
 over each call to :meth:`Engine.advance`.  Modal data depend on the carrier
 speed only (gyroscopic and centripetal terms) and are cached per speed.
 
-The rigid-body rotation of sun, planets and carrier (free when the sun and
-carrier have no torsional support) is removed by a mean-axis constraint: the
-state lives in the M-orthogonal complement of the rigid-body mode.  The speed
-is prescribed kinematically and the balanced static load does no work on the
-rigid rotation.  At zero speed the constraint is exact (elastic modes are
-M-orthogonal to it); at speed it drops the gyroscopic and centripetal coupling
-into the rigid rotation, of relative order Omega^2*m_p/k (about 4e-6 here),
-which in the unconstrained rotating-frame linearisation makes the rigid
-rotation slowly unstable (a growth rate of order Omega).
+The modal data (the reduced model without its free rigid-body rotation, and
+each segment's eigendecomposition per speed) are prepared by :mod:`.modal`;
+this module only moves the state and the clock on.  docs/model.md
+("Exact integration", "Rigid-body rotation") explains both.
 """
 
 from __future__ import annotations
@@ -32,13 +27,13 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-from .config import GearSet
-from .errors import ConfigError, InputError
-from .kinematics import carrier_speed as carrier_speed_of
-from .mesh_stiffness import MeshSchedule
-from .model import CENTRAL_BODIES, RIGID_BODY_FRACTION, StructuralModel
+from ..config import GearSet
+from ..errors import InputError
+from .channels import output_names
+from .mesh_schedule import MeshSchedule
+from .modal import ReducedModel, SpeedDynamics
+from .model import StructuralModel
 
 __all__ = ["Engine", "Samples", "START_STATES", "output_names"]
 
@@ -46,15 +41,6 @@ START_STATES = ("periodic", "static", "rest")
 _CACHE_SIZE = 16
 _STEP_CACHE_SIZE = 256
 _MAX_CYCLES_PER_CALL = 1024  # one advance() handles at most this many mesh cycles at once
-
-
-def output_names(planets: int) -> list[str]:
-    """Names of the engine's output channels, in the order of :attr:`Samples.values`."""
-    names = ["ring_acc_x", "ring_acc_y"]
-    names += [f"sun_mesh_force_{i + 1}" for i in range(planets)]
-    names += [f"ring_mesh_force_{i + 1}" for i in range(planets)]
-    names += [f"v_{i + 1}" for i in range(planets)]
-    return names
 
 
 @dataclass(frozen=True)
@@ -76,96 +62,6 @@ class Samples:
     times: np.ndarray
     carrier_angle: np.ndarray
     values: np.ndarray
-
-
-class _SpeedDynamics:
-    """Modal data of every stiffness segment at one carrier speed."""
-
-    def __init__(self, engine: "Engine", input_speed: float):
-        self.input_speed = input_speed
-        self.carrier_speed = carrier_speed_of(engine.gearset, input_speed)
-        self.mesh_frequency = engine.gearset.geometry.ring_teeth * self.carrier_speed / (2 * math.pi)
-        sched = engine.schedule
-        S = sched.segments
-        m = engine.state_size
-        nr = m // 2
-        damping = engine._damping + self.carrier_speed * engine._gyro
-        scale = engine._state_scale
-        lam = np.empty((S, m), complex)
-        V = np.empty((S, m, m), complex)
-        Vinv = np.empty((S, m, m), complex)
-        xeq = np.zeros((S, m))
-        out_modal = np.empty((S, engine.output_count, m), complex)
-        out_eq = np.empty((S, engine.output_count))
-        for k in range(S):
-            A, stiffness = engine._state_matrix(sched.segment_stiffness[k], self.carrier_speed, damping)
-            xeq[k, :nr] = np.linalg.solve(stiffness, engine._load)
-            # Eigenvectors of the velocity-scaled matrix are well conditioned
-            # (cond ~ 20 instead of ~ 5e5), which keeps switching exact to 1e-13.
-            w, vec = scipy.linalg.eig(A * scale[:, None] / scale[None, :])
-            lam[k] = w
-            V[k] = vec / scale[:, None]
-            Vinv[k] = np.linalg.inv(vec) * scale[None, :]
-            H, h = engine._output_map(sched.segment_stiffness[k], A)
-            out_modal[k] = H @ V[k]
-            out_eq[k] = H @ xeq[k] + h
-        if lam.real.max() > 0:
-            raise InputError(
-                f"input_speed must stay below the speed where centripetal softening makes the model "
-                f"unstable; {input_speed:g} rad/s (carrier {self.carrier_speed:g} rad/s) is beyond it"
-            )
-        self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
-        self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
-        self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
-        self.out_modal, self.out_eq = out_modal, out_eq
-        # The state is real, so its modal coordinates come in conjugate pairs:
-        # outputs need one mode of each pair, counted twice, and the real modes.
-        self.half_modes, self.half_lam, self.half_out = [], [], []
-        for k in range(S):
-            imag = lam[k].imag
-            keep = np.nonzero(imag >= 0)[0]
-            if np.count_nonzero(imag > 0) != np.count_nonzero(imag < 0):
-                raise RuntimeError("eigenvalues of a real state matrix must pair up")
-            self.half_modes.append(keep)
-            self.half_lam.append(lam[k][keep])
-            self.half_out.append(np.ascontiguousarray((out_modal[k][:, keep] * np.where(imag[keep] > 0, 2.0, 1.0)).T))
-        # The same, padded to one width so several segments are handled in one call
-        # (padding: lambda 1, weight 0, so it adds nothing).
-        width = max(len(h) for h in self.half_modes)
-        self.pad_lam = np.ones((S, width), complex)
-        self.pad_index = np.zeros((S, width), int)
-        self.pad_weight = np.zeros((S, width))
-        self.pad_out = np.zeros((S, width, engine.output_count), complex)
-        for k in range(S):
-            used = len(self.half_modes[k])
-            self.pad_lam[k, :used] = self.half_lam[k]
-            self.pad_index[k, :used] = self.half_modes[k]
-            self.pad_weight[k, :used] = 1.0
-            self.pad_out[k, :used] = self.half_out[k]
-        nxt = np.roll(np.arange(S), -1)
-        # z in segment k+1 coordinates = trans[k] @ z_k + trans_offset[k]*torque
-        self.trans = np.einsum("kij,kjl->kil", Vinv[nxt], V)
-        self.trans_offset = np.einsum("kij,kj->ki", Vinv[nxt], xeq - xeq[nxt])
-        if self.mesh_frequency > 0:
-            durations = sched.segment_lengths / self.mesh_frequency
-            self.durations = durations
-            full = np.exp(lam * durations[:, None])
-            # Maps from the start of segment 0 to the start of segment k.
-            P = np.empty((S + 1, m, m), complex)
-            p = np.empty((S + 1, m), complex)
-            P[0], p[0] = np.eye(m), 0.0
-            for k in range(S):
-                step = self.trans[k] * full[k][None, :]
-                P[k + 1] = step @ P[k]
-                p[k + 1] = step @ p[k] + self.trans_offset[k]
-            self.from_cycle_start, self.from_cycle_start_offset = P[:S], p[:S]
-            self.from_cycle_start_t = np.ascontiguousarray(P[:S].transpose(0, 2, 1))
-            self.cycle_map, self.cycle_offset = P[S], p[S]
-
-    def periodic_start(self, torque: float) -> np.ndarray:
-        """Modal state at the start of segment 0 on the periodic steady state."""
-        m = self.cycle_map.shape[0]
-        return np.linalg.solve(np.eye(m) - self.cycle_map, self.cycle_offset * torque)
 
 
 class Engine:
@@ -209,8 +105,12 @@ class Engine:
         self.gearset = gearset
         self.model = StructuralModel.from_gearset(gearset)
         self.schedule = MeshSchedule.from_gearset(gearset)
-        self._reduce()
-        self._cache: OrderedDict[float, _SpeedDynamics] = OrderedDict()
+        self.reduced = ReducedModel(gearset, self.model)
+        self.state_size = self.reduced.state_size
+        self.output_count = self.reduced.output_count
+        self.output_names = self.reduced.output_names
+        self.rigid_modes = self.reduced.rigid_modes
+        self._cache: OrderedDict[float, SpeedDynamics] = OrderedDict()
         speed = gearset.operation.input_speed if input_speed is None else input_speed
         torque = gearset.operation.input_torque if input_torque is None else input_torque
         _check_inputs(speed, torque)
@@ -226,93 +126,16 @@ class Engine:
         elif start == "static":
             nr = self.state_size // 2
             x = np.zeros(self.state_size)
-            x[:nr] = np.linalg.solve(self._reduce_matrix(self.model.mean_stiffness), self._load) * self._torque
+            x[:nr] = np.linalg.solve(self.reduced.reduce_matrix(self.model.mean_stiffness), self.reduced._load) * self._torque
             self.set_physical_state(x)
         else:
             self.set_physical_state(np.zeros(self.state_size))
 
-    # ----- set-up -----------------------------------------------------------------
-    def _reduce_matrix(self, matrix: np.ndarray) -> np.ndarray:
-        return self._basis.T @ matrix @ self._basis
-
-    def _reduce(self) -> None:
-        model = self.model
-        w2, modes = scipy.linalg.eigh(model.mean_stiffness, model.mass)
-        rigid = modes[:, w2 < RIGID_BODY_FRACTION * w2.max()]
-        if rigid.shape[1]:
-            central_xy = [StructuralModel.index(b, c) for b in CENTRAL_BODIES for c in (0, 1)]
-            if np.abs(rigid[central_xy]).max() > 1e-6 * np.abs(rigid).max():
-                raise ConfigError(
-                    ["the gear set can translate freely: give the ring, sun or carrier a bearing_stiffness > 0"]
-                )
-            work = np.abs(rigid.T @ model.load_per_torque) * np.linalg.norm(rigid, axis=0)
-            if work.max() > 1e-9 * np.linalg.norm(model.load_per_torque) * np.abs(rigid).max():
-                raise ConfigError(
-                    [
-                        "the input torque drives a free rotation (nothing reacts it): give the ring a "
-                        "torsional_stiffness > 0 (only the sun and carrier may turn freely)"
-                    ]
-                )
-            basis = _constraint_basis(rigid.T @ model.mass)
-        else:
-            basis = np.eye(model.dof)
-        self._basis = basis
-        self.rigid_modes = rigid.shape[1]
-        self._mass = self._reduce_matrix(model.mass)
-        self._mass_inv = np.linalg.inv(self._mass)
-        self._gyro = self._reduce_matrix(model.gyroscopic)
-        self._damping = self._reduce_matrix(model.damping)
-        self._centripetal = self._reduce_matrix(model.centripetal)
-        self._bearing = self._reduce_matrix(model.bearing_stiffness)
-        self._load = basis.T @ model.load_per_torque
-        self._sun_vectors = model.sun_mesh_vectors @ basis
-        self._ring_vectors = model.ring_mesh_vectors @ basis
-        ring = [StructuralModel.index("ring", k) for k in (0, 1)]
-        self._ring_xy = basis[ring]
-        self.state_size = 2 * basis.shape[1]
-        # Velocities scaled by a typical natural frequency (rad/s) for eigensolves.
-        omega = np.sqrt(np.abs(scipy.linalg.eigvalsh(self._reduce_matrix(model.mean_stiffness), self._mass)))
-        self._state_scale = np.concatenate([np.ones(basis.shape[1]), np.full(basis.shape[1], 1 / np.median(omega))])
-        self.output_count = 2 + 3 * model.planets
-        self.output_names = output_names(model.planets)
-
-    def _state_matrix(self, mesh_stiffness: np.ndarray, carrier_speed: float, damping: np.ndarray):
-        n = self.model.planets
-        ks, kr = mesh_stiffness[:n], mesh_stiffness[n:]
-        stiffness = (
-            self._bearing
-            + (self._sun_vectors.T * ks) @ self._sun_vectors
-            + (self._ring_vectors.T * kr) @ self._ring_vectors
-            - carrier_speed**2 * self._centripetal
-        )
-        nr = stiffness.shape[0]
-        A = np.zeros((2 * nr, 2 * nr))
-        A[:nr, nr:] = np.eye(nr)
-        A[nr:, :nr] = -self._mass_inv @ stiffness
-        A[nr:, nr:] = -self._mass_inv @ damping
-        return A, stiffness
-
-    def _output_map(self, mesh_stiffness: np.ndarray, A: np.ndarray):
-        """Outputs y = H x + h*torque for one segment's state matrix ``A``."""
-        n = self.model.planets
-        nr = self.state_size // 2
-        H = np.zeros((self.output_count, self.state_size))
-        h = np.zeros(self.output_count)
-        H[0:2] = self._ring_xy @ A[nr:]
-        h[0:2] = self._ring_xy @ (self._mass_inv @ self._load)
-        H[2 : 2 + n, :nr] = self._sun_vectors * mesh_stiffness[:n, None]
-        H[2 + n : 2 + 2 * n, :nr] = self._ring_vectors * mesh_stiffness[n:, None]
-        ring = StructuralModel.index("ring", 0)
-        ring_mass = self.model.mass[ring, ring]
-        H[2 + 2 * n :] = H[2 + n : 2 + 2 * n] / ring_mass
-        h[2 + 2 * n :] = -self.model.static_mesh_force_per_torque / ring_mass
-        return H, h
-
-    def dynamics(self, input_speed: float) -> _SpeedDynamics:
+    def dynamics(self, input_speed: float) -> SpeedDynamics:
         """Modal data at sun speed ``input_speed`` (rad/s), cached."""
         dyn = self._cache.get(input_speed)
         if dyn is None:
-            dyn = _SpeedDynamics(self, input_speed)
+            dyn = SpeedDynamics(self.reduced, self.schedule, input_speed)
             self._cache[input_speed] = dyn
             if len(self._cache) > _CACHE_SIZE:
                 self._cache.popitem(last=False)
@@ -423,11 +246,11 @@ class Engine:
     @property
     def basis(self) -> np.ndarray:
         """Map P from reduced coordinates r to all coordinates q = P r (-)."""
-        return self._basis
+        return self.reduced.basis
 
     def displacements(self) -> np.ndarray:
         """Generalized displacements q of all 3*(N+3) coordinates (m)."""
-        return self._basis @ self.physical_state()[: self.state_size // 2]
+        return self.reduced.basis @ self.physical_state()[: self.state_size // 2]
 
     # ----- stepping ---------------------------------------------------------------
     def _advance_clock(self, mesh_frequency: float, duration: float) -> None:
@@ -770,7 +593,7 @@ class Engine:
         return (self._dyn.out_modal[k] @ self._z).real + self._dyn.out_eq[k] * self._torque
 
 
-def _cross(dyn: _SpeedDynamics, k: int, z: np.ndarray, elapsed: float, torque: float) -> np.ndarray:
+def _cross(dyn: SpeedDynamics, k: int, z: np.ndarray, elapsed: float, torque: float) -> np.ndarray:
     """Carry modal state ``z``, ``elapsed`` s into segment ``k``, to the start of the next segment."""
     z = np.exp(dyn.lam[k] * (dyn.durations[k] - elapsed)) * z
     return dyn.trans[k] @ z + dyn.trans_offset[k] * torque
@@ -785,24 +608,6 @@ def _compensated_add(pair: tuple[float, float], increment: float) -> tuple[float
     else:
         error += (increment - new) + total
     return new, error
-
-
-def _constraint_basis(constraint: np.ndarray) -> np.ndarray:
-    """Basis P of {q : constraint @ q = 0} that keeps most coordinates as they are.
-
-    One coordinate per constraint row (chosen by pivoted QR) is expressed in
-    the others; every other coordinate maps to itself.  A dense orthonormal
-    basis would mix the ring's 1e15 N/m torsional stiffness into every
-    coordinate and ruin the ring acceleration by cancellation.
-    """
-    rows, n = constraint.shape
-    _, _, pivots = scipy.linalg.qr(constraint, pivoting=True, mode="economic")
-    eliminated = np.sort(pivots[:rows])
-    kept = np.setdiff1d(np.arange(n), eliminated)
-    basis = np.zeros((n, kept.size))
-    basis[kept, np.arange(kept.size)] = 1.0
-    basis[eliminated] = -np.linalg.solve(constraint[:, eliminated], constraint[:, kept])
-    return basis
 
 
 def _check_finite(name: str, value) -> None:

@@ -1,7 +1,7 @@
 """libcosim master: the same FMU chain under the Open Simulation Platform's engine.
 
 libcosim (PyPI ``libcosimpy``) loads a private OSP system structure of the
-chain (the same one :func:`planetfmu.system_structure.write_system_files`
+chain (the same one :func:`planetfmu.fmi.system_files.write_system_files`
 writes, pointing at the built FMUs) and steps the
 two FMUs with its fixed-step algorithm, a Jacobi scheme: within a step both
 FMUs advance from the values exchanged at its start, so the sensor sees the
@@ -13,7 +13,7 @@ Record alignment: after step j the gearbox outputs describe t_{j-D}
 (D = acquisition delay, 0 without anti-aliasing) and the sensor outputs were
 computed from the gearbox outputs of step j-1, so sample k takes the gearbox
 values of step k+D and the sensor values of step k+D+1.  With that, the record
-equals the fmpy master's (and :func:`planetfmu.simulation.simulate`'s).
+equals the fmpy master's (and :func:`planetfmu.runs.batch.simulate`'s).
 """
 
 from __future__ import annotations
@@ -25,17 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .acquisition import AntiAliasFilter
-from .config import GearSet
-from .cosim import FmuError
-from .engine import output_names
-from .errors import InputError
-from .fmu_build import DEFAULT_FMU_DIR, build_fmus
-from .inputs import InputSchedule
-from .simulation import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
-from .system_structure import check_nanosecond_step, osp_structure
+from ..signals.acquisition import AntiAliasFilter
+from ..config import GearSet
+from ..dynamics.engine import output_names
+from ..errors import FmuError, InputError
+from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
+from ..runs.inputs import InputSchedule
+from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
+from ..fmi.system_files import check_nanosecond_step, osp_structure
 
-__all__ = ["iter_libcosim", "libcosim_available"]
+__all__ = ["run", "iter_run", "libcosim_available"]
 
 
 def libcosim_available() -> bool:
@@ -47,7 +46,7 @@ def libcosim_available() -> bool:
     return True
 
 
-def iter_libcosim(
+def iter_run(
     gearset: GearSet,
     *,
     duration: float | None = None,
@@ -60,7 +59,7 @@ def iter_libcosim(
     chunk_samples: int = 8192,
     progress: bool = False,
 ) -> Iterator[Record]:
-    """Co-simulate the two FMUs with libcosim; options as :func:`planetfmu.cosim.iter_cosimulation`.
+    """Co-simulate the two FMUs with libcosim; options as :func:`planetfmu.masters.fmpy_master.iter_run`.
 
     Raises
     ------
@@ -166,3 +165,7 @@ def iter_libcosim(
     finally:
         bar.close()
 
+
+def run(gearset: GearSet, **options) -> Record:
+    """Run the chain under libcosim and return the whole record; options of :func:`iter_run`."""
+    return Record.concatenate(list(iter_run(gearset, **options)))

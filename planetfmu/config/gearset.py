@@ -1,4 +1,4 @@
-"""Gear set description: frozen SI dataclasses, TOML loading and validation.
+"""Gear set description: frozen SI dataclasses and their validation.
 
 The defaults are the paper's Table 1 (Graja et al. 2019) wherever the paper
 gives a value.  Quantities the paper does not state (mesh stiffness, inertias,
@@ -8,19 +8,16 @@ each is documented where it is defined and summarised in the README.
 All fields are SI: lengths in m, angles in rad, masses in kg, stiffness in N/m,
 speeds in rad/s, torques in N*m.  The TOML file uses the units named in its
 schema (pressure angle and sensor angle in degrees, input speed in rpm) and
-:func:`load_config` converts them.
+:func:`planetfmu.config.load_config` converts them (:mod:`.schema`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
 
-from .errors import ConfigError
+from ..errors import ConfigError
+from .checks import RPM, Problem, number_problem
 
 __all__ = [
     "Geometry",
@@ -30,15 +27,11 @@ __all__ = [
     "Operation",
     "Sensor",
     "GearSet",
-    "load_config",
-    "gearset_from_dict",
-    "gearset_to_dict",
     "WINDOWS",
+    "standard_contact_ratio",
 ]
 
 WINDOWS = ("distance", "hann")
-_DEG = math.pi / 180  # rad per degree
-_RPM = 2 * math.pi / 60  # rad/s per rpm
 
 
 @dataclass(frozen=True)
@@ -202,7 +195,7 @@ class Sensor:
         "distance" is the paper's eq. (2); "hann" the classic window of the
         paper's Fig. 6.
     hann_alpha, hann_beta : float
-        Parameters of the classic window (-), see :mod:`planetfmu.sensor`.
+        Parameters of the classic window (-), see :mod:`planetfmu.signals.sensor`.
     """
 
     ring_radius: float = 0.186
@@ -290,7 +283,7 @@ def standard_contact_ratio(geometry: Geometry, *, internal: bool) -> float:
     eps = (sqrt(ra_s^2-rb_s^2) + sqrt(ra_p^2-rb_p^2) - a sin(alpha)) / p_b;
     internal ring-planet mesh: eps = (sqrt(ra_p^2-rb_p^2) - sqrt(ra_r^2-rb_r^2)
     + a sin(alpha)) / p_b, with the ring's tip circle inside its pitch circle.
-    For Table 1: 1.669 and 1.905 (REFERENCE.md section 1).
+    For Table 1: 1.669 and 1.905 (docs/model.md, 'Gear set').
     """
     g = geometry
     alpha = g.pressure_angle
@@ -315,31 +308,21 @@ def standard_contact_ratio(geometry: Geometry, *, internal: bool) -> float:
 # ----- validation ---------------------------------------------------------------
 
 
-def _is_finite_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+def _problems(gs: GearSet) -> list[Problem]:
+    problems: list[Problem] = []
 
+    def check_number(name: str, value, **rule) -> bool:
+        problem = number_problem(name, value, **rule)
+        if problem:
+            problems.append(problem)
+        return problem is None
 
-def _problems(gs: GearSet) -> list[str]:
-    problems: list[str] = []
-
-    def check_number(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False):
-        if not _is_finite_number(value):
-            problems.append(f"{name} must be a finite number, got {value!r}")
-            return False
-        if positive and not value > 0:
-            problems.append(f"{name} must be > 0, got {value!r}")
-            return False
-        if nonnegative and not value >= 0:
-            problems.append(f"{name} must be >= 0, got {value!r}")
-            return False
-        return True
-
-    def check_int(name: str, value: Any, minimum: int) -> bool:
+    def check_int(name: str, value, minimum: int) -> bool:
         if not isinstance(value, int) or isinstance(value, bool):
-            problems.append(f"{name} must be an integer, got {value!r}")
+            problems.append(Problem(name, f"must be an integer, got {value!r}"))
             return False
         if value < minimum:
-            problems.append(f"{name} must be >= {minimum}, got {value}")
+            problems.append(Problem(name, f"must be >= {minimum}, got {value}"))
             return False
         return True
 
@@ -352,22 +335,25 @@ def _problems(gs: GearSet) -> list[str]:
             check_int("gearset.ring_teeth", g.ring_teeth, 1),
         ]
     )
-    if ok_teeth and g.ring_teeth != g.sun_teeth + 2 * g.planet_teeth:
-        problems.append(
-            f"gearset.ring_teeth must equal sun_teeth + 2*planet_teeth "
-            f"({g.sun_teeth} + 2*{g.planet_teeth} = {g.sun_teeth + 2 * g.planet_teeth}), got {g.ring_teeth}"
-        )
+    ok_counts = ok_teeth and g.ring_teeth == g.sun_teeth + 2 * g.planet_teeth
+    if ok_teeth and not ok_counts:
+        problems.append(Problem(
+            "gearset.ring_teeth",
+            f"must equal sun_teeth + 2*planet_teeth "
+            f"({g.sun_teeth} + 2*{g.planet_teeth} = {g.sun_teeth + 2 * g.planet_teeth}), got {g.ring_teeth}",
+        ))
     if ok_teeth and ok_planets and (g.sun_teeth + g.ring_teeth) % g.planets != 0:
-        problems.append(
-            f"(sun_teeth + ring_teeth)/planets must be an integer for equally spaced planets "
-            f"to be assembled, got ({g.sun_teeth} + {g.ring_teeth})/{g.planets}"
-        )
+        problems.append(Problem(
+            "gearset.planets",
+            f"must divide sun_teeth + ring_teeth for equally spaced planets to be assembled, "
+            f"got ({g.sun_teeth} + {g.ring_teeth})/{g.planets}",
+        ))
     ok_module = check_number("gearset.module", g.module, positive=True)
     ok_alpha = check_number("gearset.pressure_angle", g.pressure_angle)
     if ok_alpha and not 0 < g.pressure_angle < math.pi / 2:
-        problems.append(
-            f"gearset.pressure_angle must be between 0 and 90 deg, got {math.degrees(g.pressure_angle):g} deg"
-        )
+        problems.append(Problem(
+            "gearset.pressure_angle", f"must be between 0 and 90 deg, got {math.degrees(g.pressure_angle):g} deg"
+        ))
         ok_alpha = False
 
     for name in ("sun", "planet", "ring", "carrier"):
@@ -378,22 +364,22 @@ def _problems(gs: GearSet) -> list[str]:
         check_number(f"{name}.bearing_stiffness", body.bearing_stiffness, nonnegative=True)
         check_number(f"{name}.torsional_stiffness", body.torsional_stiffness, nonnegative=True)
 
-    geometry_ok = ok_teeth and ok_module and ok_alpha and not any("ring_teeth must equal" in p for p in problems)
+    geometry_ok = ok_counts and ok_module and ok_alpha
     for name in ("sun_planet", "ring_planet"):
         mesh: Mesh = getattr(gs, name)
         ok_max = check_number(f"mesh.{name}.stiffness_max", mesh.stiffness_max, positive=True)
         ok_min = check_number(f"mesh.{name}.stiffness_min", mesh.stiffness_min, positive=True)
         if ok_max and ok_min and mesh.stiffness_min > mesh.stiffness_max:
-            problems.append(
-                f"mesh.{name}.stiffness_min must be <= stiffness_max, "
-                f"got {mesh.stiffness_min:g} > {mesh.stiffness_max:g}"
-            )
+            problems.append(Problem(
+                f"mesh.{name}.stiffness_min",
+                f"must be <= stiffness_max, got {mesh.stiffness_min:g} > {mesh.stiffness_max:g}",
+            ))
         if mesh.contact_ratio is not None:
             if check_number(f"mesh.{name}.contact_ratio", mesh.contact_ratio):
-                _check_contact_ratio(problems, f"mesh.{name}.contact_ratio", mesh.contact_ratio)
+                _check_contact_ratio(problems, f"mesh.{name}.contact_ratio", mesh.contact_ratio, "")
         elif geometry_ok:
             eps = standard_contact_ratio(g, internal=(name == "ring_planet"))
-            _check_contact_ratio(problems, f"mesh.{name}.contact_ratio (from standard teeth)", eps)
+            _check_contact_ratio(problems, f"mesh.{name}.contact_ratio", eps, " (from standard teeth)")
 
     d = gs.damping
     check_number("damping.mass_coefficient", d.mass_coefficient, nonnegative=True)
@@ -401,197 +387,34 @@ def _problems(gs: GearSet) -> list[str]:
 
     op = gs.operation
     if check_number("operation.input_speed_rpm", op.input_speed) and op.input_speed < 0:
-        problems.append(
-            "operation.input_speed_rpm must be >= 0 (the mesh phasing assumes forward rotation), "
-            f"got {op.input_speed / _RPM:g} rpm"
-        )
+        problems.append(Problem(
+            "operation.input_speed_rpm",
+            f"must be >= 0 (the mesh phasing assumes forward rotation), got {op.input_speed / RPM:g} rpm",
+        ))
     check_number("operation.input_torque", op.input_torque)
 
     s = gs.sensor
     ok_rr = check_number("sensor.ring_radius", s.ring_radius, positive=True)
     ok_rc = check_number("sensor.carrier_radius", s.carrier_radius, positive=True)
     if ok_rr and ok_rc and s.ring_radius <= s.carrier_radius:
-        problems.append(
-            f"sensor.ring_radius must be > carrier_radius (the transducer sits outside the planet "
-            f"centres), got {s.ring_radius:g} <= {s.carrier_radius:g}"
-        )
+        problems.append(Problem(
+            "sensor.ring_radius",
+            f"must be > carrier_radius (the transducer sits outside the planet centres), "
+            f"got {s.ring_radius:g} <= {s.carrier_radius:g}",
+        ))
     check_number("sensor.angle", s.angle)
     if s.window not in WINDOWS:
-        problems.append(f"sensor.window must be one of {', '.join(WINDOWS)}, got {s.window!r}")
+        problems.append(Problem("sensor.window", f"must be one of {', '.join(WINDOWS)}, got {s.window!r}"))
     check_number("sensor.hann_alpha", s.hann_alpha, nonnegative=True)
-    check_number("sensor.hann_beta", s.hann_beta, nonnegative=True)
+    # beta > 1 would make the window negative where the planet is farthest.
+    check_number("sensor.hann_beta", s.hann_beta, nonnegative=True, maximum=1.0)
     return problems
 
 
-def _check_contact_ratio(problems: list[str], name: str, value: float) -> None:
+def _check_contact_ratio(problems: list[Problem], name: str, value: float, origin: str) -> None:
     if value < 1:
-        problems.append(f"{name} must be >= 1 (continuous contact), got {value:.4g}")
+        problems.append(Problem(name, f"must be >= 1 (continuous contact), got {value:.4g}{origin}"))
     elif value >= 2:
-        problems.append(
-            f"{name} must be < 2 (the square-wave model alternates one and two pairs), got {value:.4g}"
-        )
-
-
-# ----- TOML mapping ---------------------------------------------------------------
-
-# section -> {toml key: (dataclass field, factor from TOML unit to SI)}
-_BODY_KEYS = {
-    "mass": ("mass", 1.0),
-    "equivalent_mass": ("equivalent_mass", 1.0),
-    "bearing_stiffness": ("bearing_stiffness", 1.0),
-    "torsional_stiffness": ("torsional_stiffness", 1.0),
-}
-_MESH_KEYS = {
-    "stiffness_max": ("stiffness_max", 1.0),
-    "stiffness_min": ("stiffness_min", 1.0),
-    "contact_ratio": ("contact_ratio", 1.0),
-}
-SCHEMA: dict[str, tuple[str, dict[str, tuple[str, float]]]] = {
-    "gearset": (
-        "geometry",
-        {
-            "planets": ("planets", 1),
-            "sun_teeth": ("sun_teeth", 1),
-            "planet_teeth": ("planet_teeth", 1),
-            "ring_teeth": ("ring_teeth", 1),
-            "module": ("module", 1.0),
-            "pressure_angle": ("pressure_angle", _DEG),
-        },
-    ),
-    "sun": ("sun", _BODY_KEYS),
-    "planet": ("planet", _BODY_KEYS),
-    "ring": ("ring", _BODY_KEYS),
-    "carrier": ("carrier", _BODY_KEYS),
-    "mesh.sun_planet": ("sun_planet", _MESH_KEYS),
-    "mesh.ring_planet": ("ring_planet", _MESH_KEYS),
-    "damping": (
-        "damping",
-        {
-            "mass_coefficient": ("mass_coefficient", 1.0),
-            "stiffness_coefficient": ("stiffness_coefficient", 1.0),
-        },
-    ),
-    "operation": (
-        "operation",
-        {"input_speed_rpm": ("input_speed", _RPM), "input_torque": ("input_torque", 1.0)},
-    ),
-    "sensor": (
-        "sensor",
-        {
-            "ring_radius": ("ring_radius", 1.0),
-            "carrier_radius": ("carrier_radius", 1.0),
-            "angle": ("angle", _DEG),
-            "window": ("window", 1),
-            "hann_alpha": ("hann_alpha", 1.0),
-            "hann_beta": ("hann_beta", 1.0),
-        },
-    ),
-}
-_INTEGER_KEYS = {"planets", "sun_teeth", "planet_teeth", "ring_teeth"}
-
-
-def _flatten_sections(data: dict[str, Any], problems: list[str]) -> dict[str, dict[str, Any]]:
-    sections: dict[str, dict[str, Any]] = {}
-    for key, value in data.items():
-        if key == "mesh" and isinstance(value, dict):
-            for sub, subvalue in value.items():
-                name = f"mesh.{sub}"
-                if name not in SCHEMA:
-                    problems.append(f"unknown section [{name}] (known: mesh.sun_planet, mesh.ring_planet)")
-                elif not isinstance(subvalue, dict):
-                    problems.append(f"[{name}] must be a table")
-                else:
-                    sections[name] = subvalue
-        elif key not in SCHEMA:
-            problems.append(f"unknown section [{key}] (known: {', '.join(SCHEMA)})")
-        elif not isinstance(value, dict):
-            problems.append(f"[{key}] must be a table")
-        else:
-            sections[key] = value
-    return sections
-
-
-def gearset_from_dict(data: dict[str, Any]) -> GearSet:
-    """Build a :class:`GearSet` from a dict shaped like the TOML schema.
-
-    Every key is optional; unknown sections or keys, wrong types and rule
-    violations are all reported in one :class:`ConfigError`.
-    """
-    problems: list[str] = []
-    sections = _flatten_sections(data, problems)
-    defaults = GearSet()
-    parts: dict[str, Any] = {}
-    for section, (attr, keys) in SCHEMA.items():
-        given = sections.get(section, {})
-        changes: dict[str, Any] = {}
-        for key, value in given.items():
-            if key not in keys:
-                problems.append(f"unknown key {key!r} in [{section}] (known: {', '.join(keys)})")
-                continue
-            field_name, factor = keys[key]
-            if key in _INTEGER_KEYS:
-                if not isinstance(value, int) or isinstance(value, bool):
-                    problems.append(f"{section}.{key} must be an integer, got {value!r}")
-                    continue
-                changes[field_name] = value
-            elif key == "window":
-                changes[field_name] = value
-            elif isinstance(value, (int, float)) and not isinstance(value, bool):
-                changes[field_name] = float(value) * factor
-            else:
-                problems.append(f"{section}.{key} must be a number, got {value!r}")
-        parts[attr] = dataclasses.replace(getattr(defaults, attr), **changes)
-    try:
-        gearset = GearSet(**parts)
-    except ConfigError as error:
-        problems.extend(error.problems)
-    if problems:
-        raise ConfigError(problems)
-    return gearset
-
-
-def load_config(path: str | Path | None = None) -> GearSet:
-    """Load a gear set from a TOML file; None gives the paper's Table 1.
-
-    Raises
-    ------
-    ConfigError
-        If the file cannot be read or parsed, or breaks any rule (all
-        problems are listed in one error).
-    """
-    if path is None:
-        return GearSet()
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ConfigError([f"cannot read config file {str(path)!r}: {error.strerror or error}"]) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError([f"config file {str(path)!r} is not valid TOML: {error}"]) from None
-    return gearset_from_dict(data)
-
-
-def gearset_to_dict(gs: GearSet) -> dict[str, dict[str, Any]]:
-    """The TOML-schema dict of ``gs`` (inverse of :func:`gearset_from_dict`).
-
-    Derived defaults (equivalent masses, contact ratios) are written out as
-    the values actually used.
-    """
-    out: dict[str, dict[str, Any]] = {}
-    for section, (attr, keys) in SCHEMA.items():
-        part = getattr(gs, attr)
-        values: dict[str, Any] = {}
-        for key, (field_name, factor) in keys.items():
-            value = getattr(part, field_name)
-            if field_name == "equivalent_mass":
-                value = gs.equivalent_mass(attr)
-            elif field_name == "contact_ratio":
-                value = gs.contact_ratio(attr)
-            if key in _INTEGER_KEYS or key == "window":
-                values[key] = value
-            else:
-                values[key] = float(value) / factor
-        out[section] = values
-    return out
+        problems.append(Problem(
+            name, f"must be < 2 (the square-wave model alternates one and two pairs), got {value:.4g}{origin}"
+        ))

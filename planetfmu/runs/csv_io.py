@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .simulation import Record
+from ..errors import InputError
+from .record import Record
 
 __all__ = ["write_record_csv", "read_columns_csv", "write_rows_csv"]
 

@@ -1,0 +1,29 @@
+"""Configuration: the gear set, its operating point and transducer, validated, in SI units.
+
+* :mod:`.gearset`: the frozen dataclasses and their rules;
+* :mod:`.schema`: the TOML file format (sections, keys, units);
+* :mod:`.checks`: single-value checks every layer shares.
+"""
+
+from .checks import DEG, RPM, Problem
+from .gearset import WINDOWS, Body, Damping, GearSet, Geometry, Mesh, Operation, Sensor, standard_contact_ratio
+from .schema import SCHEMA, gearset_from_dict, gearset_to_dict, load_config
+
+__all__ = [
+    "Body",
+    "DEG",
+    "Damping",
+    "GearSet",
+    "Geometry",
+    "Mesh",
+    "Operation",
+    "Problem",
+    "RPM",
+    "SCHEMA",
+    "Sensor",
+    "WINDOWS",
+    "gearset_from_dict",
+    "gearset_to_dict",
+    "load_config",
+    "standard_contact_ratio",
+]

@@ -1,0 +1,182 @@
+"""The TOML schema of a gear set file: sections, keys, units, loading and writing.
+
+The file uses the units named in its schema (pressure angle and sensor angle
+in degrees, input speed in rpm); everything else, and every value once
+loaded, is SI.  Unknown sections or keys are errors, never ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+from .checks import DEG, RPM, Problem
+from .gearset import GearSet
+
+__all__ = ["SCHEMA", "gearset_from_dict", "gearset_to_dict", "load_config"]
+
+
+# section -> {toml key: (dataclass field, factor from TOML unit to SI)}
+_BODY_KEYS = {
+    "mass": ("mass", 1.0),
+    "equivalent_mass": ("equivalent_mass", 1.0),
+    "bearing_stiffness": ("bearing_stiffness", 1.0),
+    "torsional_stiffness": ("torsional_stiffness", 1.0),
+}
+_MESH_KEYS = {
+    "stiffness_max": ("stiffness_max", 1.0),
+    "stiffness_min": ("stiffness_min", 1.0),
+    "contact_ratio": ("contact_ratio", 1.0),
+}
+SCHEMA: dict[str, tuple[str, dict[str, tuple[str, float]]]] = {
+    "gearset": (
+        "geometry",
+        {
+            "planets": ("planets", 1),
+            "sun_teeth": ("sun_teeth", 1),
+            "planet_teeth": ("planet_teeth", 1),
+            "ring_teeth": ("ring_teeth", 1),
+            "module": ("module", 1.0),
+            "pressure_angle": ("pressure_angle", DEG),
+        },
+    ),
+    "sun": ("sun", _BODY_KEYS),
+    "planet": ("planet", _BODY_KEYS),
+    "ring": ("ring", _BODY_KEYS),
+    "carrier": ("carrier", _BODY_KEYS),
+    "mesh.sun_planet": ("sun_planet", _MESH_KEYS),
+    "mesh.ring_planet": ("ring_planet", _MESH_KEYS),
+    "damping": (
+        "damping",
+        {
+            "mass_coefficient": ("mass_coefficient", 1.0),
+            "stiffness_coefficient": ("stiffness_coefficient", 1.0),
+        },
+    ),
+    "operation": (
+        "operation",
+        {"input_speed_rpm": ("input_speed", RPM), "input_torque": ("input_torque", 1.0)},
+    ),
+    "sensor": (
+        "sensor",
+        {
+            "ring_radius": ("ring_radius", 1.0),
+            "carrier_radius": ("carrier_radius", 1.0),
+            "angle": ("angle", DEG),
+            "window": ("window", 1),
+            "hann_alpha": ("hann_alpha", 1.0),
+            "hann_beta": ("hann_beta", 1.0),
+        },
+    ),
+}
+_INTEGER_KEYS = {"planets", "sun_teeth", "planet_teeth", "ring_teeth"}
+
+
+def _flatten_sections(data: dict[str, Any], problems: list[str]) -> dict[str, dict[str, Any]]:
+    sections: dict[str, dict[str, Any]] = {}
+    for key, value in data.items():
+        if key == "mesh" and isinstance(value, dict):
+            for sub, subvalue in value.items():
+                name = f"mesh.{sub}"
+                if name not in SCHEMA:
+                    problems.append(f"unknown section [{name}] (known: mesh.sun_planet, mesh.ring_planet)")
+                elif not isinstance(subvalue, dict):
+                    problems.append(f"[{name}] must be a table")
+                else:
+                    sections[name] = subvalue
+        elif key not in SCHEMA:
+            problems.append(f"unknown section [{key}] (known: {', '.join(SCHEMA)})")
+        elif not isinstance(value, dict):
+            problems.append(f"[{key}] must be a table")
+        else:
+            sections[key] = value
+    return sections
+
+
+def gearset_from_dict(data: dict[str, Any]) -> GearSet:
+    """Build a :class:`GearSet` from a dict shaped like the TOML schema.
+
+    Every key is optional; unknown sections or keys, wrong types and rule
+    violations are all reported in one :class:`ConfigError`.
+    """
+    problems: list[str] = []
+    sections = _flatten_sections(data, problems)
+    defaults = GearSet()
+    parts: dict[str, Any] = {}
+    for section, (attr, keys) in SCHEMA.items():
+        given = sections.get(section, {})
+        changes: dict[str, Any] = {}
+        for key, value in given.items():
+            if key not in keys:
+                problems.append(f"unknown key {key!r} in [{section}] (known: {', '.join(keys)})")
+                continue
+            field_name, factor = keys[key]
+            if key in _INTEGER_KEYS:
+                if not isinstance(value, int) or isinstance(value, bool):
+                    problems.append(Problem(f"{section}.{key}", f"must be an integer, got {value!r}"))
+                    continue
+                changes[field_name] = value
+            elif key == "window":
+                changes[field_name] = value
+            elif isinstance(value, (int, float)) and not isinstance(value, bool):
+                changes[field_name] = float(value) * factor
+            else:
+                problems.append(Problem(f"{section}.{key}", f"must be a number, got {value!r}"))
+        parts[attr] = dataclasses.replace(getattr(defaults, attr), **changes)
+    try:
+        gearset = GearSet(**parts)
+    except ConfigError as error:
+        problems.extend(error.problems)
+    if problems:
+        raise ConfigError(problems)
+    return gearset
+
+
+def load_config(path: str | Path | None = None) -> GearSet:
+    """Load a gear set from a TOML file; None gives the paper's Table 1.
+
+    Raises
+    ------
+    ConfigError
+        If the file cannot be read or parsed, or breaks any rule (all
+        problems are listed in one error).
+    """
+    if path is None:
+        return GearSet()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise ConfigError([f"cannot read config file {str(path)!r}: {error.strerror or error}"]) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError([f"config file {str(path)!r} is not valid TOML: {error}"]) from None
+    return gearset_from_dict(data)
+
+
+def gearset_to_dict(gs: GearSet) -> dict[str, dict[str, Any]]:
+    """The TOML-schema dict of ``gs`` (inverse of :func:`gearset_from_dict`).
+
+    Derived defaults (equivalent masses, contact ratios) are written out as
+    the values actually used.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for section, (attr, keys) in SCHEMA.items():
+        part = getattr(gs, attr)
+        values: dict[str, Any] = {}
+        for key, (field_name, factor) in keys.items():
+            value = getattr(part, field_name)
+            if field_name == "equivalent_mass":
+                value = gs.equivalent_mass(attr)
+            elif field_name == "contact_ratio":
+                value = gs.contact_ratio(attr)
+            if key in _INTEGER_KEYS or key == "window":
+                values[key] = value
+            else:
+                values[key] = float(value) / factor
+        out[section] = values
+    return out

@@ -1,0 +1,261 @@
+"""Modal precomputation: the reduced model and its eigendecomposition per speed.
+
+The engine (:mod:`.engine`) advances the state exactly in modal coordinates;
+this module prepares what it needs, once per gear set (:class:`ReducedModel`)
+and once per sun speed (:class:`SpeedDynamics`):
+
+* the rigid-body rotation of sun, planets and carrier (free when the sun and
+  carrier have no torsional support) is removed by a mean-axis constraint:
+  the state lives in the M-orthogonal complement of the rigid-body mode (see
+  docs/model.md, "Rigid-body rotation");
+* every constant-stiffness segment of the mesh cycle is diagonalised, the
+  transfer of modal coordinates at each switching instant and the map over
+  one whole mesh cycle are formed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from ..config import GearSet
+from ..errors import ConfigError, InputError
+from .channels import ChannelLayout
+from .kinematics import carrier_speed as carrier_speed_of
+from .mesh_schedule import MeshSchedule
+from .model import CENTRAL_BODIES, RIGID_BODY_FRACTION, StructuralModel
+
+__all__ = ["ReducedModel", "SpeedDynamics"]
+
+
+class ReducedModel:
+    """The Lin & Parker matrices in the coordinates that exclude free rigid-body motion.
+
+    Parameters
+    ----------
+    gearset : GearSet
+    model : StructuralModel, optional
+        The full model of ``gearset`` (built if not given).
+
+    Raises
+    ------
+    ConfigError
+        If the gear set can move freely in a way the model does not support.
+    """
+
+    def __init__(self, gearset: GearSet, model: StructuralModel | None = None):
+        self.gearset = gearset
+        self.model = model or StructuralModel.from_gearset(gearset)
+        self._reduce()
+
+    @property
+    def basis(self) -> np.ndarray:
+        """Map P from reduced coordinates r to all coordinates q = P r (-)."""
+        return self._basis
+
+    def reduce_matrix(self, matrix: np.ndarray) -> np.ndarray:
+        """P^T matrix P: ``matrix`` in reduced coordinates."""
+        return self._basis.T @ matrix @ self._basis
+
+    def _reduce(self) -> None:
+        model = self.model
+        w2, modes = scipy.linalg.eigh(model.mean_stiffness, model.mass)
+        rigid = modes[:, w2 < RIGID_BODY_FRACTION * w2.max()]
+        if rigid.shape[1]:
+            central_xy = [StructuralModel.index(b, c) for b in CENTRAL_BODIES for c in (0, 1)]
+            if np.abs(rigid[central_xy]).max() > 1e-6 * np.abs(rigid).max():
+                raise ConfigError(
+                    ["the gear set can translate freely: give the ring, sun or carrier a bearing_stiffness > 0"]
+                )
+            work = np.abs(rigid.T @ model.load_per_torque) * np.linalg.norm(rigid, axis=0)
+            if work.max() > 1e-9 * np.linalg.norm(model.load_per_torque) * np.abs(rigid).max():
+                raise ConfigError(
+                    [
+                        "the input torque drives a free rotation (nothing reacts it): give the ring a "
+                        "torsional_stiffness > 0 (only the sun and carrier may turn freely)"
+                    ]
+                )
+            basis = _constraint_basis(rigid.T @ model.mass)
+        else:
+            basis = np.eye(model.dof)
+        self._basis = basis
+        self.rigid_modes = rigid.shape[1]
+        self._mass = self.reduce_matrix(model.mass)
+        self._mass_inv = np.linalg.inv(self._mass)
+        self._gyro = self.reduce_matrix(model.gyroscopic)
+        self._damping = self.reduce_matrix(model.damping)
+        self._centripetal = self.reduce_matrix(model.centripetal)
+        self._bearing = self.reduce_matrix(model.bearing_stiffness)
+        self._load = basis.T @ model.load_per_torque
+        self._sun_vectors = model.sun_mesh_vectors @ basis
+        self._ring_vectors = model.ring_mesh_vectors @ basis
+        ring = [StructuralModel.index("ring", k) for k in (0, 1)]
+        self._ring_xy = basis[ring]
+        self.state_size = 2 * basis.shape[1]
+        # Velocities scaled by a typical natural frequency (rad/s) for eigensolves.
+        omega = np.sqrt(np.abs(scipy.linalg.eigvalsh(self.reduce_matrix(model.mean_stiffness), self._mass)))
+        self._state_scale = np.concatenate([np.ones(basis.shape[1]), np.full(basis.shape[1], 1 / np.median(omega))])
+        self.output_count = 2 + 3 * model.planets
+        self.layout = ChannelLayout(model.planets)
+        self.output_names = self.layout.names
+
+    def state_matrix(self, mesh_stiffness: np.ndarray, carrier_speed: float, damping: np.ndarray):
+        """First-order matrix A of x' = A x + b*torque, and the effective stiffness (N/m), of one segment."""
+        n = self.model.planets
+        ks, kr = mesh_stiffness[:n], mesh_stiffness[n:]
+        stiffness = (
+            self._bearing
+            + (self._sun_vectors.T * ks) @ self._sun_vectors
+            + (self._ring_vectors.T * kr) @ self._ring_vectors
+            - carrier_speed**2 * self._centripetal
+        )
+        nr = stiffness.shape[0]
+        A = np.zeros((2 * nr, 2 * nr))
+        A[:nr, nr:] = np.eye(nr)
+        A[nr:, :nr] = -self._mass_inv @ stiffness
+        A[nr:, nr:] = -self._mass_inv @ damping
+        return A, stiffness
+
+    def output_map(self, mesh_stiffness: np.ndarray, A: np.ndarray):
+        """Outputs y = H x + h*torque for one segment's state matrix ``A``."""
+        n = self.model.planets
+        nr = self.state_size // 2
+        H = np.zeros((self.output_count, self.state_size))
+        h = np.zeros(self.output_count)
+        H[0:2] = self._ring_xy @ A[nr:]
+        h[0:2] = self._ring_xy @ (self._mass_inv @ self._load)
+        H[2 : 2 + n, :nr] = self._sun_vectors * mesh_stiffness[:n, None]
+        H[2 + n : 2 + 2 * n, :nr] = self._ring_vectors * mesh_stiffness[n:, None]
+        ring = StructuralModel.index("ring", 0)
+        ring_mass = self.model.mass[ring, ring]
+        H[2 + 2 * n :] = H[2 + n : 2 + 2 * n] / ring_mass
+        h[2 + 2 * n :] = -self.model.static_mesh_force_per_torque / ring_mass
+        return H, h
+
+
+class SpeedDynamics:
+    """Modal data of every stiffness segment at one sun speed.
+
+    Parameters
+    ----------
+    reduced : ReducedModel
+    schedule : MeshSchedule
+    input_speed : float
+        Sun speed (rad/s).
+
+    Attributes
+    ----------
+    lam, V, Vinv : ndarray
+        Eigenvalues (1/s) and eigenvectors of each segment's state matrix.
+    xeq : ndarray (S, m)
+        Static state per unit torque of each segment.
+    cycle_map, cycle_offset : ndarray
+        The mesh-cycle map in modal coordinates of segment 0: z(T) =
+        cycle_map @ z(0) + cycle_offset*torque (only when the mesh turns).
+    """
+
+    def __init__(self, reduced: "ReducedModel", schedule: MeshSchedule, input_speed: float):
+        self.input_speed = input_speed
+        self.carrier_speed = carrier_speed_of(reduced.gearset, input_speed)
+        self.mesh_frequency = reduced.gearset.geometry.ring_teeth * self.carrier_speed / (2 * math.pi)
+        sched = schedule
+        S = sched.segments
+        m = reduced.state_size
+        nr = m // 2
+        damping = reduced._damping + self.carrier_speed * reduced._gyro
+        scale = reduced._state_scale
+        lam = np.empty((S, m), complex)
+        V = np.empty((S, m, m), complex)
+        Vinv = np.empty((S, m, m), complex)
+        xeq = np.zeros((S, m))
+        out_modal = np.empty((S, reduced.output_count, m), complex)
+        out_eq = np.empty((S, reduced.output_count))
+        for k in range(S):
+            A, stiffness = reduced.state_matrix(sched.segment_stiffness[k], self.carrier_speed, damping)
+            xeq[k, :nr] = np.linalg.solve(stiffness, reduced._load)
+            # Eigenvectors of the velocity-scaled matrix are well conditioned
+            # (cond ~ 20 instead of ~ 5e5), which keeps switching exact to 1e-13.
+            w, vec = scipy.linalg.eig(A * scale[:, None] / scale[None, :])
+            lam[k] = w
+            V[k] = vec / scale[:, None]
+            Vinv[k] = np.linalg.inv(vec) * scale[None, :]
+            H, h = reduced.output_map(sched.segment_stiffness[k], A)
+            out_modal[k] = H @ V[k]
+            out_eq[k] = H @ xeq[k] + h
+        if lam.real.max() > 0:
+            raise InputError(
+                f"input_speed must stay below the speed where centripetal softening makes the model "
+                f"unstable; {input_speed:g} rad/s (carrier {self.carrier_speed:g} rad/s) is beyond it"
+            )
+        self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
+        self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
+        self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
+        self.out_modal, self.out_eq = out_modal, out_eq
+        # The state is real, so its modal coordinates come in conjugate pairs:
+        # outputs need one mode of each pair, counted twice, and the real modes.
+        self.half_modes, self.half_lam, self.half_out = [], [], []
+        for k in range(S):
+            imag = lam[k].imag
+            keep = np.nonzero(imag >= 0)[0]
+            if np.count_nonzero(imag > 0) != np.count_nonzero(imag < 0):
+                raise RuntimeError("eigenvalues of a real state matrix must pair up")
+            self.half_modes.append(keep)
+            self.half_lam.append(lam[k][keep])
+            self.half_out.append(np.ascontiguousarray((out_modal[k][:, keep] * np.where(imag[keep] > 0, 2.0, 1.0)).T))
+        # The same, padded to one width so several segments are handled in one call
+        # (padding: lambda 1, weight 0, so it adds nothing).
+        width = max(len(h) for h in self.half_modes)
+        self.pad_lam = np.ones((S, width), complex)
+        self.pad_index = np.zeros((S, width), int)
+        self.pad_weight = np.zeros((S, width))
+        self.pad_out = np.zeros((S, width, reduced.output_count), complex)
+        for k in range(S):
+            used = len(self.half_modes[k])
+            self.pad_lam[k, :used] = self.half_lam[k]
+            self.pad_index[k, :used] = self.half_modes[k]
+            self.pad_weight[k, :used] = 1.0
+            self.pad_out[k, :used] = self.half_out[k]
+        nxt = np.roll(np.arange(S), -1)
+        # z in segment k+1 coordinates = trans[k] @ z_k + trans_offset[k]*torque
+        self.trans = np.einsum("kij,kjl->kil", Vinv[nxt], V)
+        self.trans_offset = np.einsum("kij,kj->ki", Vinv[nxt], xeq - xeq[nxt])
+        if self.mesh_frequency > 0:
+            durations = sched.segment_lengths / self.mesh_frequency
+            self.durations = durations
+            full = np.exp(lam * durations[:, None])
+            # Maps from the start of segment 0 to the start of segment k.
+            P = np.empty((S + 1, m, m), complex)
+            p = np.empty((S + 1, m), complex)
+            P[0], p[0] = np.eye(m), 0.0
+            for k in range(S):
+                step = self.trans[k] * full[k][None, :]
+                P[k + 1] = step @ P[k]
+                p[k + 1] = step @ p[k] + self.trans_offset[k]
+            self.from_cycle_start, self.from_cycle_start_offset = P[:S], p[:S]
+            self.from_cycle_start_t = np.ascontiguousarray(P[:S].transpose(0, 2, 1))
+            self.cycle_map, self.cycle_offset = P[S], p[S]
+
+    def periodic_start(self, torque: float) -> np.ndarray:
+        """Modal state at the start of segment 0 on the periodic steady state."""
+        m = self.cycle_map.shape[0]
+        return np.linalg.solve(np.eye(m) - self.cycle_map, self.cycle_offset * torque)
+
+
+def _constraint_basis(constraint: np.ndarray) -> np.ndarray:
+    """Basis P of {q : constraint @ q = 0} that keeps most coordinates as they are.
+
+    One coordinate per constraint row (chosen by pivoted QR) is expressed in
+    the others; every other coordinate maps to itself.  A dense orthonormal
+    basis would mix the ring's 1e15 N/m torsional stiffness into every
+    coordinate and ruin the ring acceleration by cancellation.
+    """
+    rows, n = constraint.shape
+    _, _, pivots = scipy.linalg.qr(constraint, pivoting=True, mode="economic")
+    eliminated = np.sort(pivots[:rows])
+    kept = np.setdiff1d(np.arange(n), eliminated)
+    basis = np.zeros((n, kept.size))
+    basis[kept, np.arange(kept.size)] = 1.0
+    basis[eliminated] = -np.linalg.solve(constraint[:, eliminated], constraint[:, kept])
+    return basis

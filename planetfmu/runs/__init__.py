@@ -1,0 +1,17 @@
+"""Runs: driving the dynamics and the signal chain over time.
+
+* :mod:`.inputs`: time-varying speed and torque;
+* :mod:`.record`: the sampled record every runner returns;
+* :mod:`.batch`: library runs into a record (:func:`simulate`);
+* :mod:`.stream`: one communication step at a time (:class:`GearboxStream`), as an FMU runs;
+* :mod:`.csv_io`: records to and from CSV.
+
+docs/time.md says which one to use when, and how their time stamps relate.
+"""
+
+from .batch import iter_simulation, simulate
+from .inputs import InputSchedule
+from .record import Record
+from .stream import GearboxStream
+
+__all__ = ["GearboxStream", "InputSchedule", "Record", "iter_simulation", "simulate"]
