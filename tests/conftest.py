@@ -15,7 +15,7 @@ def lin_parker_gearset(planets: int) -> GearSet:
     Masses sun 0.40, ring 2.35, carrier 5.43, planet 0.66 kg; I/r^2 sun 0.39,
     ring 3.00, carrier 6.29, planet 0.61 kg; k_sp = k_rp = 5e8 N/m; all
     bearings 1e8 N/m; ring torsional 1e9 N/m, sun and carrier 0; pressure
-    angle 24.6 deg (values as collected in REFERENCE.md section 2).  Tooth
+    angle 24.6 deg (values as collected in docs/model.md, 'Dynamics').  Tooth
     counts do not enter the modes; they are chosen so the set can be assembled.
     """
     teeth = {3: (30, 30, 90), 4: (32, 30, 92), 5: (35, 30, 95)}[planets]

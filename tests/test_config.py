@@ -31,13 +31,13 @@ def test_defaults_are_table_1(paper_gearset):
 
 
 def test_standard_contact_ratios(paper_gearset):
-    # REFERENCE.md section 1: standard full-depth teeth give about 1.669 and 1.905.
+    # docs/model.md, 'Gear set': standard full-depth teeth give about 1.669 and 1.905.
     assert paper_gearset.contact_ratio("sun_planet") == pytest.approx(1.669, abs=5e-4)
     assert paper_gearset.contact_ratio("ring_planet") == pytest.approx(1.905, abs=5e-4)
 
 
 def test_geometric_radii(paper_gearset):
-    # REFERENCE.md section 1: pitch radii 39/27/93 mm, centre distance 66 mm.
+    # docs/model.md, 'Gear set': pitch radii 39/27/93 mm, centre distance 66 mm.
     g = paper_gearset.geometry
     assert (g.sun_pitch_radius, g.planet_pitch_radius, g.ring_pitch_radius) == pytest.approx((0.039, 0.027, 0.093))
     assert g.carrier_radius == pytest.approx(0.066)

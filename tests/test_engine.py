@@ -56,7 +56,7 @@ def test_rigid_body_constraint_is_a_small_approximation(paper_gearset, reference
 
 
 def test_refinement_50_vs_200_khz(paper_gearset):
-    # Issue 2 item 5: the same run point-sampled at 50 kHz and 200 kHz agrees at
+    # Refinement: the same run point-sampled at 50 kHz and 200 kHz agrees at
     # common instants to 1e-6 relative RMS.  The engine is exact, so this guards
     # the sampling bookkeeping (what lands in which segment), not a truncation
     # error; the independent expm reference above checks the integration.
@@ -88,7 +88,7 @@ def test_periodic_start_has_no_transient(paper_gearset):
 
 
 def test_planet_n_is_planet_1_shifted(paper_gearset):
-    # REFERENCE.md section 3: with (Zs+Zr)/N an integer, planet n's response is
+    # docs/model.md, 'Mesh phasing': with (Zs+Zr)/N an integer, planet n's response is
     # planet 1's shifted by Zr*(n-1)/N mesh periods (mod 1), planet n leading.
     g = paper_gearset.geometry
     period = 1 / kinematics(paper_gearset).mesh_frequency_hz

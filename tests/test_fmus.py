@@ -100,7 +100,7 @@ def test_fmpy_simulate_fmu_matches_the_library(fmu_dir):
 @pytest.mark.parametrize("antialias", [False, True])
 @pytest.mark.parametrize("coupling", ["paper", "per-planet"])
 def test_cosim_matches_simulate(fmu_dir, antialias, coupling):
-    # Issue 3: the FMU chain reproduces the library to 1e-9 relative RMS.
+    # The FMU chain reproduces the library to 1e-9 relative RMS.
     gs = GearSet()
     inputs = InputSchedule(np.array([0.0, 0.004, 0.007]), np.array([228.7, 228.7, 200.0]), np.array([150.0, 220.0, 220.0]))
     options = dict(duration=0.012, antialias=antialias, coupling=coupling, inputs=inputs)

@@ -1,4 +1,4 @@
-"""Kinematics against the paper's section 6 and REFERENCE.md section 1."""
+"""Kinematics against the paper's section 6 and docs/model.md, 'Gear set'."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ def test_paper_frequencies(paper_gearset):
     assert kin.sun_frequency_hz == pytest.approx(36.39, abs=5e-3)
     assert kin.ratio == pytest.approx(0.2955, abs=5e-5)
     assert kin.carrier_frequency_hz == pytest.approx(10.75, abs=5e-3)
-    # REFERENCE.md section 1: 999.99 Hz and planet-pass 43.01 Hz.
+    # docs/model.md, 'Gear set': 999.99 Hz and planet-pass 43.01 Hz.
     assert kin.mesh_frequency_hz == pytest.approx(999.99, abs=5e-3)
     assert kin.planet_pass_frequency_hz == pytest.approx(43.01, abs=5e-3)
 

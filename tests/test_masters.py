@@ -39,7 +39,7 @@ SCHEDULE = InputSchedule(np.array([0.0, 0.003, 0.006]), np.array([228.7, 228.7, 
 @pytest.mark.parametrize("coupling", ["paper", "per-planet"])
 def test_libcosim_agrees_with_the_fmpy_master(fmu_dir, antialias, coupling):
     # libcosim is Jacobi; iter_libcosim takes the sensor values one step later,
-    # after which both masters give the same record (issue 4: 1e-9).
+    # after which both masters give the same record (to 1e-9).
     options = dict(duration=0.01, antialias=antialias, coupling=coupling, inputs=SCHEDULE)
     fmpy_record = cosimulate(GearSet(), fmu_dir=fmu_dir, **options)
     libcosim = Record.concatenate(list(iter_libcosim(GearSet(), fmu_dir=fmu_dir, chunk_samples=137, **options)))

@@ -8,7 +8,7 @@ from conftest import lin_parker_gearset
 from planetfmu.dynamics.modes import natural_modes
 
 # Lin & Parker 1999, J. Vib. Acoust. 121:316-321, natural frequencies (Hz) of
-# their example system (REFERENCE.md section 2).
+# their example system (docs/model.md, 'Dynamics').
 LIN_PARKER = {
     3: {
         "rotational": [0, 1475.7, 1930.3, 2658.3, 7462.8, 11775.3],
@@ -22,7 +22,7 @@ LIN_PARKER = {
     },
 }
 # Published values have 5 significant digits (0.05 Hz rounding, <= 7e-5 relative);
-# the N = 4 inputs are rounded, which REFERENCE.md puts at up to 0.04 %.
+# the N = 4 inputs are rounded, up to about 0.04 % (docs/literature.md).
 TOLERANCE = {3: 1e-4, 4: 4e-4}
 
 

@@ -39,7 +39,7 @@ def test_attenuation_matches_the_paper():
 
 
 def test_sum_of_equally_shifted_windows_holds_only_planet_pass_harmonics():
-    # REFERENCE.md section 4: the sum of the N shifted MFs is periodic in 2*pi/N.
+    # docs/model.md, 'Sidebands': the sum of the N shifted MFs is periodic in 2*pi/N.
     sensor = Sensor()
     theta = np.arange(4096) * 2 * math.pi / 4096
     for planets in (3, 4, 5):

@@ -1,4 +1,4 @@
-"""Sideband selection rules of the transducer signal (REFERENCE.md section 4, Table 3)."""
+"""Sideband selection rules of the transducer signal (docs/model.md, 'Sidebands', Table 3)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def test_table3_lines_around_3000_hz(paper_gearset, records):
 
 
 def test_second_mesh_harmonic_does_not_reach_the_ring(paper_gearset, records):
-    # Parker (2000), REFERENCE.md section 3: for Zs = 39, N = 4 the 2nd mesh
+    # Parker (2000), docs/model.md, 'Mesh phasing': for Zs = 39, N = 4 the 2nd mesh
     # harmonic excites planet modes only, in which the ring does not move; the
     # paper coupling (the ring's y acceleration) therefore has no 2000 Hz family.
     lines = lines_of(paper_gearset, records["paper", True])
@@ -89,7 +89,7 @@ def test_per_planet_coupling_rule(paper_gearset, records, harmonic):
 
 
 def test_first_harmonic_sidebands_are_asymmetric(paper_gearset, records):
-    # Zr = 93, N = 4, k = 1: m = -1, +3, -5, +7 survive (REFERENCE.md section 4).
+    # Zr = 93, N = 4, k = 1: m = -1, +3, -5, +7 survive (docs/model.md, 'Sidebands').
     lines = {l.order: l for l in lines_of(paper_gearset, records["per-planet", True], harmonics=(1,))}
     for m in (-1, 3, -5, 7):
         assert lines[m].per_planet_rule and lines[m].level_db > -60
@@ -99,7 +99,7 @@ def test_first_harmonic_sidebands_are_asymmetric(paper_gearset, records):
 
 def test_point_sampling_aliases_and_acquisition_removes_it(paper_gearset, records):
     # Why acquisition exists: without it the stiffness jumps fold into the
-    # forbidden bins only a few tens of dB down (issue 2 item 6).
+    # forbidden bins only a few tens of dB down .
     plain = lines_of(paper_gearset, records["paper", False])
     filtered = lines_of(paper_gearset, records["paper", True])
     assert worst_forbidden_db(plain, "paper_rule", 1) > -50

@@ -12,7 +12,7 @@ from planetfmu.runs.batch import record_length, simulate
 
 
 def test_default_record_is_16_revolutions_at_50_khz(paper_gearset):
-    # Issue 2: 16 carrier revolutions ~ 1.49 s at 50 kHz.
+    # The documented default: 16 carrier revolutions ~ 1.49 s at 50 kHz.
     n = record_length(paper_gearset)
     assert n == round(16 / kinematics(paper_gearset).carrier_frequency_hz * 50e3)
     assert n / 50e3 == pytest.approx(1.488, abs=1e-3)

@@ -37,7 +37,7 @@ def test_paper_reproduction(fmu_dir, tmp_path):
 
 def test_sideband_couplings(fmu_dir):
     result = load("sideband_couplings").run(revolutions=4, harmonics=(1, 3), fmu_dir=fmu_dir)
-    # REFERENCE.md section 4 rules, with the acquisition's margin (issue 2: >= 50 dB).
+    # docs/model.md, 'Sidebands' rules, with the acquisition's margin (>= 50 dB).
     for coupling in ("paper", "per-planet"):
         assert all(margin < -50 for margin in result[coupling]["forbidden_margin_db"].values()), coupling
 

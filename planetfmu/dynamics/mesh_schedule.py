@@ -3,7 +3,7 @@
 All meshes of a ring-fixed planetary gear set advance with one mesh phase
 phi(t) (in mesh cycles), phi = Zr*theta_c/(2*pi), theta_c being the carrier
 angle in the fixed frame.  Planet n's meshes are offset from planet 1's
-(Parker & Lin 2004; REFERENCE.md section 3):
+(Parker & Lin 2004; docs/model.md, 'Mesh phasing'):
 
 * ring-planet n meets ring teeth as a function of Zr*(theta_c + psi_n): it
   leads by gamma_rn = Zr*psi_n/(2*pi) (mod 1);

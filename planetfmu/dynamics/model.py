@@ -1,7 +1,7 @@
 """Lin & Parker's planar lumped-parameter model of a planetary gear set.
 
 Coordinates, in the frame rotating with the carrier (Lin & Parker 1999,
-J. Vib. Acoust. 121:316-321; REFERENCE.md section 2), three per body, in this
+J. Vib. Acoust. 121:316-321; docs/model.md, 'Dynamics'), three per body, in this
 order: carrier (x, y, u), ring (x, y, u), sun (x, y, u), then planet n
 (zeta_n radial, eta_n tangential, u_n) for n = 1..N.  u = r*theta, r being the
 base radius of a gear or the planet-centre radius of the carrier.  Planet n

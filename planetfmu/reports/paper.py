@@ -303,7 +303,7 @@ def _line_table(run: _Run, harmonics) -> str:
 
 
 def _mode_family(harmonic: int, sun_teeth: int, planets: int) -> str:
-    """Modes mesh harmonic l excites (Parker 2000, REFERENCE.md section 3)."""
+    """Modes mesh harmonic l excites (Parker 2000, docs/model.md, 'Mesh phasing')."""
     if (harmonic * sun_teeth) % planets == 0:
         return "rotational"
     if (harmonic * sun_teeth + 1) % planets == 0 or (harmonic * sun_teeth - 1) % planets == 0:
@@ -345,7 +345,7 @@ counts, for instance); the paper does not give enough detail to tell which."""
         finding = f"For this gear set the 2nd harmonic excites {family} modes, so no line family is missing."
     return f"""## The {f2:.0f} Hz family
 
-Parker (2000, JSV 236; REFERENCE.md section 3): with N = {g.planets} equally spaced planets, mesh
+Parker (2000, JSV 236; docs/model.md, 'Mesh phasing'): with N = {g.planets} equally spaced planets, mesh
 harmonic l excites only rotational modes when l*Zs/N is an integer, only translational modes when
 (l*Zs +/- 1)/N is, and otherwise only planet modes, in which the central members (sun, ring,
 carrier) do not move. The ring's translation is zero in the rotational modes too, so only

@@ -6,7 +6,7 @@ line k*f_mesh + m*f_c = (k*Zr + m)*f_c falls on a bin, to within the rounding
 of the record to whole samples (1e-6 of a bin for the paper's run).  A Hann window, corrected for its coherent
 gain, makes a sinusoid of amplitude A show a peak of A.
 
-Which lines a fixed transducer sees (REFERENCE.md section 4):
+Which lines a fixed transducer sees (docs/model.md, 'Sidebands'):
 
 * ``paper`` coupling (every V_i the same ring signal): only m a multiple of N;
 * ``per-planet`` coupling (V_i planet i's own vibration): only (k*Zr + m) a
