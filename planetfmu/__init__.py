@@ -27,21 +27,26 @@ layers up to ``fmi``.  docs/ explains the model, its time conventions and the
 FMU interface.
 """
 
+from ._lazy import lazy_exports
 from .config import Body, Damping, GearSet, Geometry, Mesh, Operation, Sensor, gearset_from_dict, load_config
-from .dynamics import Engine, Kinematics, Mode, Samples, kinematics, natural_modes
 from .errors import ConfigError, FmuError, InputError
-from .runs import GearboxStream, InputSchedule, Record, iter_simulation, simulate
-from .signals import (
-    AntiAliasFilter,
-    Line,
-    Spectrum,
-    amplitude_spectrum,
-    attenuation,
-    coupled_vibrations,
-    modulation_functions,
-    sensor_signal,
-    sideband_lines,
-)
+
+# The layers below config load numpy and scipy: import them on first use.
+_LAZY = {
+    **dict.fromkeys(["Engine", "Samples"], ".dynamics.engine"),
+    **dict.fromkeys(["Kinematics", "kinematics"], ".dynamics.kinematics"),
+    **dict.fromkeys(["Mode", "natural_modes"], ".dynamics.modes"),
+    **dict.fromkeys(["iter_simulation", "simulate"], ".runs.batch"),
+    "InputSchedule": ".runs.inputs",
+    "Record": ".runs.record",
+    "GearboxStream": ".runs.stream",
+    **dict.fromkeys(
+        ["attenuation", "coupled_vibrations", "modulation_functions", "sensor_signal"], ".signals.sensor"
+    ),
+    **dict.fromkeys(["Line", "Spectrum", "amplitude_spectrum", "sideband_lines"], ".signals.spectrum"),
+    "AntiAliasFilter": ".signals.acquisition",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
 
 __version__ = "0.1.0"
 

@@ -9,20 +9,19 @@
 * :mod:`.channels`: the layout of the engine's output channels.
 """
 
-from .channels import ChannelLayout, output_names
-from .engine import START_STATES, Engine, Samples
-from .kinematics import Kinematics, carrier_speed, kinematics
-from .modes import Mode, natural_modes
+from .._lazy import lazy_exports
 
-__all__ = [
-    "START_STATES",
-    "ChannelLayout",
-    "Engine",
-    "Kinematics",
-    "Mode",
-    "Samples",
-    "carrier_speed",
-    "kinematics",
-    "natural_modes",
-    "output_names",
-]
+# Eager (it needs only math): the function kinematics must shadow its module's name.
+from .kinematics import Kinematics, carrier_speed, kinematics
+
+_LAZY = {
+    "ChannelLayout": ".channels",
+    "output_names": ".channels",
+    "START_STATES": ".engine",
+    "Engine": ".engine",
+    "Samples": ".engine",
+    "Mode": ".modes",
+    "natural_modes": ".modes",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
+__all__ = sorted([*_LAZY, "Kinematics", "carrier_speed", "kinematics"])

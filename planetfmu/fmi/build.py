@@ -30,7 +30,7 @@ FMU_SCRIPTS = {"PlanetaryGearbox": "planetary_gearbox.py", "RingSensor": "ring_s
 # What an FMU bundles: the library's layers up to its FMI interface, whole
 # subpackages; never the masters, reports or CLI (they need fmpy, matplotlib).
 _BUNDLED_PACKAGES = ("config", "dynamics", "signals", "runs", "fmi")
-_BUNDLED_FILES = ("__init__.py", "errors.py")
+_BUNDLED_FILES = ("__init__.py", "_lazy.py", "errors.py")
 _LIBRARY_LINE = re.compile(r'^LIBRARY = "planetfmu".*$', re.MULTILINE)
 
 

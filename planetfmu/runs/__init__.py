@@ -9,9 +9,14 @@
 docs/time.md says which one to use when, and how their time stamps relate.
 """
 
-from .batch import iter_simulation, simulate
-from .inputs import InputSchedule
-from .record import Record
-from .stream import GearboxStream
+from .._lazy import lazy_exports
 
-__all__ = ["GearboxStream", "InputSchedule", "Record", "iter_simulation", "simulate"]
+_LAZY = {
+    "iter_simulation": ".batch",
+    "simulate": ".batch",
+    "InputSchedule": ".inputs",
+    "Record": ".record",
+    "GearboxStream": ".stream",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
+__all__ = sorted(_LAZY)

@@ -5,19 +5,19 @@
 * :mod:`.spectrum`: the amplitude spectrum and the sideband lines k*f_mesh + m*f_c.
 """
 
-from .acquisition import AntiAliasFilter
-from .sensor import COUPLINGS, attenuation, coupled_vibrations, modulation_functions, sensor_signal
-from .spectrum import Line, Spectrum, amplitude_spectrum, sideband_lines
+from .._lazy import lazy_exports
 
-__all__ = [
-    "COUPLINGS",
-    "AntiAliasFilter",
-    "Line",
-    "Spectrum",
-    "amplitude_spectrum",
-    "attenuation",
-    "coupled_vibrations",
-    "modulation_functions",
-    "sensor_signal",
-    "sideband_lines",
-]
+_LAZY = {
+    "AntiAliasFilter": ".acquisition",
+    "COUPLINGS": ".sensor",
+    "attenuation": ".sensor",
+    "coupled_vibrations": ".sensor",
+    "modulation_functions": ".sensor",
+    "sensor_signal": ".sensor",
+    "Line": ".spectrum",
+    "Spectrum": ".spectrum",
+    "amplitude_spectrum": ".spectrum",
+    "sideband_lines": ".spectrum",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
+__all__ = sorted(_LAZY)
