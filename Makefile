@@ -21,6 +21,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/engine.py
 	$(BIN)/python benchmarks/cosim.py
+	$(BIN)/python benchmarks/startup.py
 
 clean:
 	rm -rf results build .pytest_cache
