@@ -1,4 +1,4 @@
-"""Anti-aliasing filter design and streaming decimation."""
+"""Anti-aliasing filter design and the one streaming decimator (batch records and the stream)."""
 
 from __future__ import annotations
 
@@ -55,3 +55,68 @@ def test_bad_design_parameters():
         AntiAliasFilter(50e3, oversampling=1)
     with pytest.raises(InputError, match="sample_rate must be > 0"):
         AntiAliasFilter(-1.0)
+
+
+def _direct(design, data):
+    """Output m = sum_j taps[j] * data[m*L + T - 1 - j]: the definition, one window at a time."""
+    T, L = design.taps.size, design.oversampling
+    count = (data.shape[0] - T) // L + 1
+    return np.array([design.taps @ data[m * L : m * L + T][::-1] for m in range(count)])
+
+
+def test_decimator_is_the_convolution_and_upfirdn():
+    # The one FIR of the package against its definition and against scipy's
+    # polyphase upfirdn (the batch record's former implementation).
+    design = AntiAliasFilter(50e3)
+    T, L = design.taps.size, design.oversampling
+    data = np.random.default_rng(2).normal(size=(T + 40 * L + 3, 2))
+    out = Decimator(design, 2).push(data)
+    assert out.shape == (41, 2)
+    assert out == pytest.approx(_direct(design, data), rel=1e-13, abs=1e-15)
+    pad = (-(T - 1)) % L
+    full = scipy.signal.upfirdn(design.taps, np.concatenate([np.zeros((pad, 2)), data]), up=1, down=L, axis=0)
+    first = (T - 1 + pad) // L
+    assert out == pytest.approx(full[first : first + 41], rel=1e-13, abs=1e-15)
+
+
+def test_one_step_at_a_time_gives_one_output_per_step():
+    # The stream's use: L rows per push, one output per push once T rows came.
+    design = AntiAliasFilter(50e3)
+    T, L = design.taps.size, design.oversampling
+    data = np.random.default_rng(3).normal(size=(T + 30 * L, 5))
+    stream = Decimator(design, 5)
+    counts = [stream.push(data[a : a + L]).shape[0] for a in range(0, data.shape[0], L)]
+    assert counts == [0] * (T // L - 1) + [1] * 31
+    again = Decimator(design, 5)
+    outputs = np.concatenate([again.push(data[a : a + L]) for a in range(0, data.shape[0], L)])
+    assert np.array_equal(outputs, Decimator(design, 5).push(data))  # the same sums, bit for bit
+    assert again.pending.shape == (T - L, 5)
+
+
+def test_decimator_state_round_trip_and_refusals():
+    design = AntiAliasFilter(10e3, oversampling=4)
+    data = np.random.default_rng(4).normal(size=(design.taps.size + 50, 3))
+    first = Decimator(design, 3)
+    first.push(data[:70])
+    saved = first.get_state()
+    reference = first.push(data[70:])
+    restored = Decimator(design, 3)
+    restored.set_state(saved)
+    assert np.array_equal(restored.push(data[70:]), reference)
+    with pytest.raises(InputError, match="block must be a 2-D array of 3 columns, got shape \\(5, 2\\)"):
+        restored.push(np.zeros((5, 2)))
+    before = restored.pending
+    with pytest.raises(InputError, match="pending must hold fewer than"):
+        restored.set_state({"pending": np.zeros((design.taps.size, 3)).tolist()})
+    assert np.array_equal(restored.pending, before)
+
+
+def test_batch_and_stream_share_the_one_fir():
+    import planetfmu.runs.stream as stream_module
+    from planetfmu.config import GearSet
+    from planetfmu.runs.stream import GearboxStream
+
+    stream = GearboxStream(GearSet(), antialias=True)
+    stream.step(2e-5, GearSet().operation.input_speed, 150.0)
+    assert type(stream._fir) is Decimator
+    assert not [name for name in vars(stream_module) if "fir" in name.lower()]  # no FIR of its own

@@ -17,20 +17,27 @@ t_k + h - D*h, and runs D steps past its end, gets exactly the batch record
 of :func:`planetfmu.runs.batch.simulate` (for the default periodic start: a
 ``static`` or ``rest`` start state applies where each path's engine starts,
 2*D steps before t = 0 here, D steps before in the batch record).
+
+A refused step (invalid step size or inputs, a changed step size with
+antialias, a step from another instant than the stream's own time) raises
+:class:`~planetfmu.errors.InputError` and changes nothing: the stream then
+goes on exactly as if the call had not been made.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections import deque
 
 import numpy as np
 
-from ..signals.acquisition import AntiAliasFilter
 from ..config import GearSet
+from ..config.checks import require_finite
 from ..dynamics.engine import Engine
-from ..errors import InputError
 from ..dynamics.kinematics import carrier_speed, kinematics
+from ..errors import InputError
+from ..signals.acquisition import AntiAliasFilter, Decimator
 
 __all__ = ["GearboxStream", "StreamOutputs"]
 
@@ -46,27 +53,6 @@ class StreamOutputs:
         self.values = values
 
 
-class _CausalFir:
-    """Streaming FIR on rows of internal samples, one output per push of L rows."""
-
-    def __init__(self, taps: np.ndarray, channels: int):
-        self.taps = taps
-        self._buffer = np.zeros((2 * taps.size, channels))
-        self._filled = taps.size  # starts on zero history
-
-    def push(self, rows: np.ndarray) -> np.ndarray:
-        T = self.taps.size
-        n = rows.shape[0]
-        if self._filled + n > self._buffer.shape[0]:
-            keep = T - n
-            self._buffer[:keep] = self._buffer[self._filled - keep : self._filled]
-            self._filled = keep
-        self._buffer[self._filled : self._filled + n] = rows
-        self._filled += n
-        # Convolution: the newest sample meets taps[0]; the taps are symmetric.
-        return self.taps @ self._buffer[self._filled - T : self._filled]
-
-
 class GearboxStream:
     """Stateful gearbox for a fixed-step master.
 
@@ -80,6 +66,17 @@ class GearboxStream:
         Initial inputs (rad/s, N*m); default the operating point.
     start : {"periodic", "static", "rest"}
         Initial state of the engine.
+    start_time : float
+        Time of the initial state (s), default 0; the carrier angle is 0
+        there.  Only :attr:`time` depends on it: the dynamics are time-invariant.
+
+    Raises
+    ------
+    InputError
+        For an invalid ``start``, initial input or ``start_time``, or an
+        operating point the engine refuses.
+    ConfigError
+        If the engine cannot model the gear set.
     """
 
     def __init__(
@@ -90,108 +87,174 @@ class GearboxStream:
         input_speed: float | None = None,
         input_torque: float | None = None,
         start: str = "periodic",
+        start_time: float = 0.0,
     ):
+        self._time = require_finite("start_time", start_time)
         self.gearset = gearset
         self.antialias = bool(antialias)
         self._start = start
         self.engine = Engine(gearset, start=start, input_speed=input_speed, input_torque=input_torque)
-        self._step_size: float | None = None
-        self._fir: _CausalFir | None = None
+        self._step_size: float | None = None  # fixed by the first step with antialias
+        self._intervals = 0
+        self._fir: Decimator | None = None
         self._history: deque[tuple[float, float]] = deque()  # (angle, carrier speed) at step ends
         self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
 
-    def get_state(self) -> dict:
-        """Engine, filter and delay line as plain JSON-ready values (for FMU state)."""
-        fir = None
-        if self._fir is not None:
-            fir = {"buffer": self._fir._buffer.tolist(), "filled": self._fir._filled}
-        return {
-            "engine": self.engine.get_state(),
-            "step_size": self._step_size,
-            "fir": fir,
-            "history": [list(item) for item in self._history],
-        }
-
-    def set_state(self, state: dict) -> None:
-        """Restore :meth:`get_state` of a stream of the same gear set and antialias setting."""
-        self.engine.set_state(state["engine"])
-        self._step_size = state["step_size"]
-        self._fir = None
-        if state["fir"] is not None:
-            design = AntiAliasFilter(1.0 / self._step_size)
-            self._intervals = design.oversampling
-            self._fir = _CausalFir(design.taps, self.engine.output_count)
-            self._fir._buffer = np.array(state["fir"]["buffer"], dtype=float)
-            self._fir._filled = int(state["fir"]["filled"])
-        maxlen = AntiAliasFilter(1.0).delay_samples + 1 if self.antialias else None
-        self._history = deque((tuple(item) for item in state["history"]), maxlen=maxlen)
-
-    def _carrier_speed(self, input_speed: float) -> float:
-        if input_speed != self._last_speed[0]:
-            self._last_speed = (input_speed, carrier_speed(self.gearset, input_speed))
-        return self._last_speed[1]
+    @property
+    def time(self) -> float:
+        """End of the last step (s): ``start_time``, then the caller's clock plus the step."""
+        return self._time
 
     @property
     def delay_steps(self) -> int:
         """Steps by which the outputs lag (0 without anti-aliasing)."""
         return AntiAliasFilter(1.0).delay_samples if self.antialias else 0
 
+    def get_state(self) -> dict:
+        """Time, engine, filter and delay line as plain JSON-ready values (for FMU state)."""
+        return {
+            "time": self._time,
+            "engine": self.engine.get_state(),
+            "step_size": self._step_size,
+            "fir": None if self._fir is None else self._fir.get_state(),
+            "history": [list(item) for item in self._history],
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` of a stream of the same gear set and antialias setting.
+
+        Raises
+        ------
+        InputError
+            If ``state`` does not fit this stream; the stream is then unchanged.
+        """
+        try:
+            time = require_finite("time", state["time"])
+            step_size, fir_state, engine_state = state["step_size"], state["fir"], state["engine"]
+            history = [(float(angle), float(speed)) for angle, speed in state["history"]]
+        except (KeyError, TypeError, ValueError) as error:
+            raise InputError(f"not a gearbox stream state: {error}") from None
+        if (step_size is None) != (fir_state is None) or (fir_state is not None and not self.antialias):
+            raise InputError("the state belongs to a stream of another antialias setting")
+        fir, intervals = None, 0
+        if fir_state is not None:
+            step_size = _check_step(step_size)
+            design = AntiAliasFilter(1.0 / step_size)
+            fir, intervals = Decimator(design, self.engine.output_count), design.oversampling
+            fir.set_state(fir_state)
+        # The last check: Engine.set_state leaves the engine as it was if it refuses.
+        self.engine.set_state(engine_state)
+        self._time, self._step_size, self._intervals, self._fir = time, step_size, intervals, fir
+        self._history = deque(history, maxlen=self.delay_steps + 1 if fir is not None else None)
+
+    def _carrier_speed(self, input_speed: float) -> float:
+        if input_speed != self._last_speed[0]:
+            self._last_speed = (input_speed, carrier_speed(self.gearset, input_speed))
+        return self._last_speed[1]
+
     def outputs(self) -> StreamOutputs:
         """Point values at the current instant (before the first step, also with antialias)."""
         engine = self.engine
         return StreamOutputs(engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed), engine.outputs())
 
-    def step(self, step_size: float, input_speed: float, input_torque: float) -> StreamOutputs:
+    def step(self, step_size: float, input_speed: float, input_torque: float, *, at: float | None = None) -> StreamOutputs:
         """Hold the inputs (rad/s, N*m) over ``step_size`` (s) and return the outputs.
+
+        Parameters
+        ----------
+        step_size : float
+            Step (s), finite and > 0; with antialias it must stay the first
+            step's (to 1e-9 of it: nanosecond masters round it by an ulp).
+        input_speed, input_torque : float
+            Inputs held over the step (rad/s, N*m).
+        at : float, optional
+            The caller's time at the start of the step (s).  It must be
+            :attr:`time` (to a few ulps and 1e-9 of the step, so that masters
+            counting k*h or adding h agree); the step then ends at
+            ``at + step_size``.  Default: :attr:`time`.
 
         Raises
         ------
         InputError
-            For invalid inputs or a non-positive step, or (with antialias) a
-            step size that differs from the first one.
+            For invalid inputs, a step size that is not finite and > 0 or
+            (with antialias) differs from the first one, an operating point
+            the engine refuses, or an ``at`` that is not :attr:`time`.  The
+            stream is then unchanged.
         """
+        step_size = _check_step(step_size)
+        start = self._time if at is None else self._check_time(at, step_size)
         if not self.antialias:
             values = self.engine.step(step_size, input_speed, input_torque)
-            return StreamOutputs(self.engine.carrier_angle, self._carrier_speed(self.engine.input_speed), values)
-        if self._step_size is None:
-            self._begin_acquisition(step_size, input_speed, input_torque)
+            out = StreamOutputs(self.engine.carrier_angle, self._carrier_speed(self.engine.input_speed), values)
+        elif self._step_size is None:
+            out = self._begin_acquisition(step_size, input_speed, input_torque)
         elif abs(step_size - self._step_size) > 1e-9 * self._step_size:
-            # Masters that count time in integer nanoseconds (libcosim) round the
-            # step by an ulp; a real change of step size would break the filter.
             raise InputError(
                 f"step size must stay {self._step_size!r} s with anti-aliasing on (the filter is designed for it), "
                 f"got {step_size!r}"
             )
-        return self._acquire(input_speed, input_torque)
+        else:
+            out = self._acquire(
+                self.engine, self._fir, self._history, self._step_size, self._intervals, input_speed, input_torque
+            )
+        self._time = start + step_size
+        return out
 
-    def _begin_acquisition(self, step_size: float, input_speed: float, input_torque: float) -> None:
-        if not (step_size > 0 and math.isfinite(step_size)):
-            raise InputError(f"step size must be a finite number > 0 s, got {step_size!r}")
+    def _check_time(self, at, step_size: float) -> float:
+        at = require_finite("communication point", at)
+        tolerance = 64 * math.ulp(max(abs(self._time), abs(at))) + 1e-9 * step_size
+        if abs(at - self._time) > tolerance:
+            raise InputError(
+                f"communication point must be the end of the last step, {self._time!r} s, got {at!r} s "
+                f"(a step was skipped or repeated; restore an FMU state to go back)"
+            )
+        return at
+
+    def _begin_acquisition(self, step_size: float, input_speed, input_torque) -> StreamOutputs:
+        # Everything is built aside and kept only once the whole first step succeeded.
+        speed = require_finite("input_speed", input_speed)
+        require_finite("input_torque", input_torque)
         design = AntiAliasFilter(1.0 / step_size)
-        D = design.delay_samples
-        self._step_size = step_size
-        self._intervals = design.oversampling
-        self._fir = _CausalFir(design.taps, self.engine.output_count)
+        D, intervals = design.delay_samples, design.oversampling
         # Restart 2*D steps earlier on the settled state of the first inputs, so
         # that the filter holds real history from the first output on.
-        f_mesh = kinematics(self.gearset, input_speed).mesh_frequency_hz
-        phase0 = self.engine.phase
-        self.engine = Engine(
+        f_mesh = kinematics(self.gearset, speed).mesh_frequency_hz
+        engine = Engine(
             self.gearset,
             start=self._start,
             input_speed=input_speed,
             input_torque=input_torque,
-            mesh_phase=phase0 - f_mesh * 2 * D * step_size,
+            mesh_phase=self.engine.phase - f_mesh * 2 * D * step_size,
         )
-        self._history = deque(maxlen=D + 1)
-        for _ in range(2 * D):
-            self._acquire(input_speed, input_torque)
+        fir = Decimator(design, engine.output_count)
+        history: deque[tuple[float, float]] = deque(maxlen=D + 1)
+        for _ in range(2 * D):  # the first 2*D - 1 fill the filter, the last output is not needed
+            self._acquire(engine, fir, history, step_size, intervals, input_speed, input_torque)
+        out = self._acquire(engine, fir, history, step_size, intervals, input_speed, input_torque)
+        self.engine, self._fir, self._history = engine, fir, history
+        self._step_size, self._intervals = step_size, intervals
+        return out
 
-    def _acquire(self, input_speed: float, input_torque: float) -> StreamOutputs:
-        engine = self.engine
-        means = engine.step_means(self._step_size, input_speed, input_torque, self._intervals)
-        self._history.append((engine.carrier_angle, self._carrier_speed(engine.input_speed)))
-        values = self._fir.push(means)
+    def _acquire(self, engine, fir, history, step_size, intervals, input_speed, input_torque) -> StreamOutputs | None:
+        """One acquisition step of ``engine`` into ``fir`` and ``history``; None while the filter fills.
+
+        Only the engine can refuse (invalid inputs), and it does so before it
+        changes anything, so a refused step leaves all three as they were.
+        """
+        means = engine.step_means(step_size, input_speed, input_torque, intervals)
+        history.append((engine.carrier_angle, self._carrier_speed(engine.input_speed)))
+        values = fir.push(means)
+        if values.shape[0] == 0:
+            return None
         # The filter's centre is D steps back: report that instant's angle and speed.
-        angle, speed = self._history[0]
-        return StreamOutputs(angle, speed, values)
+        angle, speed = history[0]
+        return StreamOutputs(angle, speed, values[0])
+
+
+def _check_step(step_size) -> float:
+    """``step_size`` (s) as a float, or InputError unless it is a finite number > 0."""
+    if isinstance(step_size, bool) or not isinstance(step_size, numbers.Real) or not (
+        math.isfinite(step_size) and step_size > 0
+    ):
+        raise InputError(f"step size must be a finite number > 0 s, got {step_size!r}")
+    return float(step_size)

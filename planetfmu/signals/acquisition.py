@@ -19,6 +19,11 @@ Box and FIR together are symmetric about the output instants, so the batch
 record has no delay: output k at t0 + k/fs uses internal intervals from
 t0 - D/fs to t0 + (k + D)/fs.  A causal (streaming) use sees a delay of
 exactly D output samples.
+
+:class:`Decimator` is the one FIR of the package: the batch record
+(:mod:`planetfmu.runs.batch`) pushes many output steps of internal samples at
+once, the streaming gearbox (:mod:`planetfmu.runs.stream`) one step of L rows
+at a time, and both get the same sums.
 """
 
 from __future__ import annotations
@@ -98,34 +103,117 @@ class AntiAliasFilter:
 
 
 class Decimator:
-    """Streaming FIR decimation of internal-rate blocks.
+    """The package's one FIR decimator: streaming, for batch records and the stream alike.
 
-    Internal sample 0 is the interval that starts ``delay_samples`` output
-    samples before the first output instant; each pushed block continues the
-    stream.  :meth:`push` returns every output sample whose filter window is
-    complete.
+    Internal samples (rows, one column per channel) are pushed in blocks of
+    any size; :meth:`push` returns every output whose filter window is
+    complete.  Output m is the convolution of the taps with the internal
+    samples m*L .. m*L + T - 1 counted from the first row ever pushed (the
+    newest sample meets ``taps[0]``), so the first output needs T rows and
+    every further L rows complete one more.  A batch record pushes the
+    internal samples of many outputs at once (its internal sample 0 is the
+    interval that starts ``delay_samples`` output samples before its first
+    output instant); :class:`planetfmu.runs.stream.GearboxStream` pushes the
+    L rows of one communication step and gets one output back.
+
+    Parameters
+    ----------
+    design : AntiAliasFilter
+        The filter (taps, oversampling L).
+    channels : int
+        Columns of every pushed block (-).
     """
 
     def __init__(self, design: AntiAliasFilter, channels: int):
+        if isinstance(channels, bool) or not isinstance(channels, (int, np.integer)) or channels < 1:
+            raise InputError(f"channels must be an integer >= 1, got {channels!r}")
         self.design = design
-        self._buffer = np.zeros((0, channels))
+        self.channels = int(channels)
+        # Reversed taps: a window of rows (oldest first) times this is the convolution.
+        self._kernel = np.ascontiguousarray(design.taps[::-1])
+        self._buffer = np.zeros((2 * design.taps.size, self.channels))
+        self._start = 0  # first row still needed by a coming output
+        self._end = 0  # one past the last row pushed
+
+    @property
+    def pending(self) -> np.ndarray:
+        """The internal samples held for outputs to come (rows, a copy)."""
+        return self._buffer[self._start : self._end].copy()
+
+    def get_state(self) -> dict:
+        """The held samples as plain JSON-ready values (for an FMU state)."""
+        return {"pending": self.pending.tolist()}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` of a decimator of the same design and channels.
+
+        Raises
+        ------
+        InputError
+            If ``state`` does not fit (its pending rows cannot come from this
+            decimator); the decimator is then unchanged.
+        """
+        try:
+            rows = np.array(state["pending"], dtype=float)
+        except (KeyError, TypeError, ValueError) as error:
+            raise InputError(f"not a decimator state: {error}") from None
+        if rows.size == 0:
+            rows = np.zeros((0, self.channels))
+        T = self.design.taps.size
+        # A push leaves fewer than T rows: T of them would have completed an output.
+        if rows.ndim != 2 or rows.shape[1] != self.channels or rows.shape[0] >= T:
+            raise InputError(
+                f"decimator state: pending must hold fewer than {T} rows of {self.channels} channels, "
+                f"got shape {rows.shape}"
+            )
+        self._buffer = np.zeros((max(2 * T, 2 * rows.shape[0]), self.channels))
+        self._buffer[: rows.shape[0]] = rows
+        self._start, self._end = 0, rows.shape[0]
 
     def push(self, block: np.ndarray) -> np.ndarray:
-        """Add internal samples (rows) and return the completed outputs (rows)."""
-        h = self.design.taps
-        L, T = self.design.oversampling, h.size
-        buffer = np.concatenate([self._buffer, np.asarray(block, dtype=float)])
-        count = (buffer.shape[0] - T) // L + 1 if buffer.shape[0] >= T else 0
-        if count == 0:
-            self._buffer = buffer
-            return np.zeros((0, buffer.shape[1]))
-        # Output k is the full convolution at buffer index k*L + T - 1; upfirdn
-        # returns it at multiples of L, so shift with leading zeros to align.
-        pad = (-(T - 1)) % L
-        padded = np.concatenate([np.zeros((pad, buffer.shape[1])), buffer])
-        full = scipy.signal.upfirdn(h, padded, up=1, down=L, axis=0)
-        first = (T - 1 + pad) // L
-        out = full[first : first + count]
-        self._buffer = buffer[count * L :]
+        """Add internal samples (rows) and return the completed outputs (rows, possibly none).
+
+        Raises
+        ------
+        InputError
+            If ``block`` is not a 2-D array of ``channels`` columns; nothing
+            is then added.
+        """
+        block = np.asarray(block, dtype=float)
+        if block.ndim != 2 or block.shape[1] != self.channels:
+            raise InputError(f"block must be a 2-D array of {self.channels} columns, got shape {block.shape}")
+        self._store(block)
+        T, L = self.design.taps.size, self.design.oversampling
+        available = self._end - self._start
+        if available < T:
+            return np.zeros((0, self.channels))
+        count = (available - T) // L + 1
+        data = self._buffer[self._start : self._end]
+        if count == 1:
+            out = (self._kernel @ data[:T])[None, :]
+        else:
+            # Every output window at once, as overlapping views (no copy).
+            rows, cols = data.strides
+            windows = np.lib.stride_tricks.as_strided(
+                data, shape=(count, T, self.channels), strides=(L * rows, rows, cols), writeable=False
+            )
+            out = np.matmul(self._kernel, windows)
+        self._start += count * L
         return out
 
+    def _store(self, block: np.ndarray) -> None:
+        """Append ``block`` behind the pending rows, compacting or growing the buffer when full."""
+        n = block.shape[0]
+        if self._end + n > self._buffer.shape[0]:
+            pending = self._buffer[self._start : self._end]
+            needed = pending.shape[0] + n
+            floor = 2 * self.design.taps.size
+            if needed <= self._buffer.shape[0] <= 4 * max(floor, needed):
+                self._buffer[: pending.shape[0]] = pending  # numpy copies overlapping rows safely
+            else:  # too small, or far too large after a big block: reallocate
+                fresh = np.zeros((max(floor, needed), self.channels))
+                fresh[: pending.shape[0]] = pending
+                self._buffer = fresh
+            self._start, self._end = 0, pending.shape[0]
+        self._buffer[self._end : self._end + n] = block
+        self._end += n
