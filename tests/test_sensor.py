@@ -8,8 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from planetfmu.config import Sensor
-from planetfmu.signals.sensor import attenuation, coupled_vibrations, modulation_functions, sensor_signal
+from planetfmu.config import GearSet, Geometry, Sensor
+from planetfmu.dynamics.channels import ChannelLayout
+from planetfmu.signals.sensor import (
+    COUPLINGS,
+    attenuation,
+    coupled_vibrations,
+    coupling_sources,
+    modulation_functions,
+    sensor_connections,
+    sensor_signal,
+)
 
 
 def test_closest_and_farthest_values():
@@ -72,6 +81,34 @@ def test_couplings():
     assert coupled_vibrations("per-planet", acc, v).tolist() == v.tolist()
     with pytest.raises(ValueError, match="coupling must be one of"):
         coupled_vibrations("both", acc, v)
+
+
+def test_coupling_names_the_channels_that_feed_the_sensor():
+    assert coupling_sources("paper", 3) == ["ring_acc_y"] * 3
+    assert coupling_sources("per-planet", 3) == ["v_1", "v_2", "v_3"]
+    with pytest.raises(ValueError, match="coupling must be one of paper, per-planet, got 'both'"):
+        coupling_sources("both", 3)
+    # Engine rows whose every channel holds its own column number: the batch
+    # run's V_n are exactly the named channels' columns.
+    layout = ChannelLayout(3)
+    rows = np.tile(np.arange(layout.count, dtype=float), (2, 1))
+    v = coupled_vibrations("per-planet", rows[:, layout.ring_acc_y], rows[:, layout.v])
+    assert v[0].tolist() == [layout.names.index(f"v_{n}") for n in (1, 2, 3)]
+    assert coupled_vibrations("paper", rows[:, layout.ring_acc_y], rows[:, layout.v])[0].tolist() == [1.0] * 3
+
+
+@pytest.mark.parametrize("coupling", COUPLINGS)
+def test_connections_join_gearbox_outputs_to_every_sensor_input(coupling):
+    # The FMU chain's wiring (fmpy master, OSP and SSP files) against the FMUs' own interfaces.
+    from planetfmu.fmi.variables import gearbox_variables, sensor_variables
+
+    gearset = GearSet(geometry=Geometry(planets=3, sun_teeth=30, planet_teeth=30, ring_teeth=90))
+    outputs = {s.name for s in gearbox_variables(gearset) if s.causality == "output"}
+    inputs = [s.name for s in sensor_variables(gearset) if s.causality == "input"]
+    pairs = sensor_connections(coupling, 3)
+    assert sorted(target for _, target in pairs) == sorted(inputs)
+    assert {source for source, _ in pairs} <= outputs
+    assert [source for source, target in pairs if target != "carrier_angle"] == coupling_sources(coupling, 3)
 
 
 def test_any_transducer_angle_rotates_the_pattern():

@@ -1,7 +1,9 @@
 """System descriptions of the FMU chain for other masters: OSP (libcosim) and SSP.
 
-For each coupling (``paper``: ``ring_acc_y`` to every ``v_i``; ``per-planet``:
-``v_i`` to ``v_i``; both: ``carrier_angle`` to ``carrier_angle``):
+For each coupling, the connections are
+:func:`planetfmu.signals.sensor.sensor_connections` (``paper``: ``ring_acc_y``
+to every ``v_i``; ``per-planet``: ``v_i`` to ``v_i``; both: ``carrier_angle``
+to ``carrier_angle``):
 
 * ``OspSystemStructure_<coupling>.xml``: the Open Simulation Platform's system
   structure (libcosim), next to the FMUs it names, fixed-step algorithm;
@@ -14,8 +16,10 @@ For each coupling (``paper``: ``ring_acc_y`` to every ``v_i``; ``per-planet``:
 Connectors are declared on the components only (libcosim's SSP loader rejects
 system-level connectors) and the gearbox inputs are left out of the SSD
 (fmpy's SSP runner fails on an unconnected input; they keep their start
-values).  The sensor's outputs are declared as connectors so that fmpy's SSP
-runner records them.
+values).  The sensor's outputs and every gearbox output of the record
+(carrier angle and the engine channels) are declared as connectors, connected
+or not, so that fmpy's SSP runner records them
+(:mod:`planetfmu.masters.ssp_master` builds its record from them).
 """
 
 from __future__ import annotations
@@ -28,9 +32,10 @@ from xml.dom import minidom
 from ..config import GearSet
 from ..errors import InputError
 from .variables import VariableSpec, gearbox_variables, sensor_variables
-from ..signals.sensor import COUPLINGS
+from ..dynamics.channels import ChannelLayout
+from ..signals.sensor import COUPLINGS, sensor_connections
 
-__all__ = ["write_system_files", "connections", "osp_structure", "check_nanosecond_step", "SSD_NAMESPACES"]
+__all__ = ["write_system_files", "osp_structure", "check_nanosecond_step", "SSD_NAMESPACES"]
 
 SSD_NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -39,16 +44,6 @@ SSD_NAMESPACES = {
 }
 _OSP_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 GEARBOX, SENSOR = "gearbox", "sensor"
-
-
-def connections(coupling: str, planets: int) -> list[tuple[str, str]]:
-    """(gearbox output, sensor input) pairs of a coupling."""
-    if coupling not in COUPLINGS:
-        raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
-    pairs = [("carrier_angle", "carrier_angle")]
-    for i in range(1, planets + 1):
-        pairs.append(("ring_acc_y" if coupling == "paper" else f"v_{i}", f"v_{i}"))
-    return pairs
 
 
 def _pretty(element: ET.Element) -> bytes:
@@ -100,7 +95,7 @@ def _osp_structure(coupling, planets, step_size, antialias, gearbox_source="Plan
     ET.SubElement(value, q("Boolean"), value="true" if antialias else "false")
     ET.SubElement(simulators, q("Simulator"), name=SENSOR, source=sensor_source, stepSize=repr(step_size))
     links = ET.SubElement(root, q("Connections"))
-    for source, target in connections(coupling, planets):
+    for source, target in sensor_connections(coupling, planets):
         link = ET.SubElement(links, q("VariableConnection"))
         ET.SubElement(link, q("Variable"), simulator=GEARBOX, name=source)
         ET.SubElement(link, q("Variable"), simulator=SENSOR, name=target)
@@ -131,10 +126,10 @@ def _ssd(gearset: GearSet, coupling: str) -> bytes:
     root = ET.Element(d("SystemStructureDescription"), version="1.0", name=f"PlanetaryChain_{coupling}")
     system = ET.SubElement(root, d("System"), name="chain")
     elements = ET.SubElement(system, d("Elements"))
-    pairs = connections(coupling, gearset.geometry.planets)
-    used_outputs = sorted({source for source, _ in pairs})
+    pairs = sensor_connections(coupling, gearset.geometry.planets)
+    gearbox_outputs = ["carrier_angle"] + ChannelLayout(gearset.geometry.planets).names
     for name, source, kinds in (
-        (GEARBOX, "resources/PlanetaryGearbox.fmu", [(n, "output") for n in used_outputs]),
+        (GEARBOX, "resources/PlanetaryGearbox.fmu", [(n, "output") for n in gearbox_outputs]),
         (
             SENSOR,
             "resources/RingSensor.fmu",

@@ -27,22 +27,29 @@ w_n/(R_r - R_c) so that both windows enter eq. (3) alike.
 
 Couplings: ``paper`` uses the ring's y acceleration in the carrier frame for
 every V_n, as the paper did; ``per-planet`` uses V_n = v_n, planet n's own
-ring-mesh vibration.
+ring-mesh vibration.  :func:`coupling_sources` is the one definition of a
+coupling (the gearbox channel feeding each V_n); the batch run
+(:func:`coupled_vibrations`), the fmpy master's wiring and the OSP/SSP
+connections (:func:`sensor_connections`) all derive from it.
 """
 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
 from ..config import Sensor
+from ..dynamics.channels import ChannelLayout
 
 __all__ = [
     "COUPLINGS",
     "modulation_functions",
     "attenuation",
     "sensor_signal",
+    "coupling_sources",
+    "sensor_connections",
     "coupled_vibrations",
     "transducer_sample",
 ]
@@ -50,9 +57,78 @@ __all__ = [
 COUPLINGS = ("paper", "per-planet")
 
 
-def _relative_angles(carrier_angle, planets: int, sensor_angle: float) -> np.ndarray:
-    psi = 2 * math.pi * np.arange(planets) / planets
-    return np.asarray(carrier_angle, dtype=float)[..., None] + psi - sensor_angle
+def coupling_sources(coupling: str, planets: int) -> list[str]:
+    """The gearbox channel feeding each sensor input V_1..V_N under ``coupling``.
+
+    Parameters
+    ----------
+    coupling : {"paper", "per-planet"}
+        ``paper``: ``ring_acc_y`` for every planet; ``per-planet``: ``v_n`` for planet n.
+    planets : int
+        Number of planets N.
+
+    Returns
+    -------
+    list of str, length N
+        Channel names of :class:`planetfmu.dynamics.channels.ChannelLayout`,
+        which are also the gearbox FMU's output names.
+
+    Raises
+    ------
+    ValueError
+        If ``coupling`` is not one of :data:`COUPLINGS`.
+    """
+    if coupling == "paper":
+        return ["ring_acc_y"] * planets
+    if coupling == "per-planet":
+        return [f"v_{n}" for n in range(1, planets + 1)]
+    raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
+
+
+def sensor_connections(coupling: str, planets: int) -> list[tuple[str, str]]:
+    """(gearbox output, sensor input) pairs that wire the FMU chain under ``coupling``.
+
+    The carrier angle first, then the source of every ``v_n`` from
+    :func:`coupling_sources`.
+
+    Parameters
+    ----------
+    coupling : {"paper", "per-planet"}
+    planets : int
+        Number of planets N.
+
+    Returns
+    -------
+    list of (str, str), length N + 1
+
+    Raises
+    ------
+    ValueError
+        If ``coupling`` is not one of :data:`COUPLINGS`.
+    """
+    sources = coupling_sources(coupling, planets)
+    return [("carrier_angle", "carrier_angle")] + [(source, f"v_{n}") for n, source in enumerate(sources, start=1)]
+
+
+@lru_cache(maxsize=None)
+def _planet_phases(planets: int) -> tuple[float, ...]:
+    # psi_n as plain floats, computed once per N (the FMU's step reads them).
+    return tuple(2 * math.pi * n / planets for n in range(planets))
+
+
+def _modulation(delta, sensor: Sensor, xp):
+    """MF (1/m) at relative angle(s) ``delta`` = theta_c + psi_n - theta_s (rad).
+
+    The one formula of eq. (2) and the hann window, written so that ``xp`` may
+    be :mod:`math` (a float, for a co-simulation step where numpy's per-call
+    overhead would dominate) or :mod:`numpy` (arrays).
+    """
+    rr, rc = sensor.ring_radius, sensor.carrier_radius
+    if sensor.window == "distance":
+        return 1.0 / xp.sqrt(rr * rr + rc * rc - 2 * rr * rc * xp.cos(delta))
+    if sensor.window == "hann":
+        return sensor.hann_alpha * (1 - sensor.hann_beta * (1 - xp.cos(delta)) / 2) / (rr - rc)
+    raise ValueError(f"sensor.window must be 'distance' or 'hann', got {sensor.window!r}")
 
 
 def modulation_functions(carrier_angle, planets: int, sensor: Sensor) -> np.ndarray:
@@ -70,15 +146,14 @@ def modulation_functions(carrier_angle, planets: int, sensor: Sensor) -> np.ndar
     Returns
     -------
     ndarray, shape ``carrier_angle.shape + (N,)``
+
+    Raises
+    ------
+    ValueError
+        If ``sensor.window`` is neither "distance" nor "hann".
     """
-    delta = _relative_angles(carrier_angle, planets, sensor.angle)
-    rr, rc = sensor.ring_radius, sensor.carrier_radius
-    if sensor.window == "distance":
-        return 1.0 / np.sqrt(rr**2 + rc**2 - 2 * rr * rc * np.cos(delta))
-    if sensor.window == "hann":
-        window = sensor.hann_alpha * (1 - sensor.hann_beta * (1 - np.cos(delta)) / 2)
-        return window / (rr - rc)
-    raise ValueError(f"sensor.window must be 'distance' or 'hann', got {sensor.window!r}")
+    delta = np.asarray(carrier_angle, dtype=float)[..., None] + np.array(_planet_phases(planets)) - sensor.angle
+    return _modulation(delta, sensor, np)
 
 
 def attenuation(sensor: Sensor) -> float:
@@ -86,6 +161,14 @@ def attenuation(sensor: Sensor) -> float:
 
     The share of a planet's vibration the transducer still records when the
     planet is farthest (the paper's "about 18 %" for Table 1).
+
+    Parameters
+    ----------
+    sensor : Sensor
+
+    Returns
+    -------
+    float
     """
     angles = np.array([sensor.angle, sensor.angle + math.pi])
     mf = modulation_functions(angles, 1, sensor)[:, 0]
@@ -98,17 +181,27 @@ def coupled_vibrations(coupling: str, ring_acc_y, planet_vibrations) -> np.ndarr
     Parameters
     ----------
     coupling : {"paper", "per-planet"}
+        Which channel feeds each V_n (:func:`coupling_sources`).
     ring_acc_y : array_like, shape (K,)
         Ring y acceleration in the carrier frame (m/s^2).
     planet_vibrations : array_like, shape (K, N)
         v_n of every planet (m/s^2).
+
+    Returns
+    -------
+    ndarray, shape (K, N)
+
+    Raises
+    ------
+    ValueError
+        If ``coupling`` is not one of :data:`COUPLINGS`.
     """
     v = np.asarray(planet_vibrations, dtype=float)
-    if coupling == "paper":
-        return np.repeat(np.asarray(ring_acc_y, dtype=float)[:, None], v.shape[1], axis=1)
-    if coupling == "per-planet":
-        return v
-    raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
+    layout = ChannelLayout(v.shape[-1])
+    names = layout.names
+    channels = {names[layout.ring_acc_y]: np.asarray(ring_acc_y, dtype=float)}
+    channels.update(zip(names[layout.v], np.moveaxis(v, -1, 0)))
+    return np.stack([channels[name] for name in coupling_sources(coupling, layout.planets)], axis=-1)
 
 
 def sensor_signal(modulation, vibrations, sensor: Sensor) -> np.ndarray:
@@ -120,6 +213,11 @@ def sensor_signal(modulation, vibrations, sensor: Sensor) -> np.ndarray:
         MF of every planet (1/m), from :func:`modulation_functions`.
     vibrations : array_like, shape (K, N)
         V_n (m/s^2), from :func:`coupled_vibrations`.
+    sensor : Sensor
+
+    Returns
+    -------
+    ndarray, shape (K,)
     """
     return (sensor.ring_radius - sensor.carrier_radius) * np.sum(
         np.asarray(modulation) * np.asarray(vibrations), axis=-1
@@ -129,22 +227,29 @@ def sensor_signal(modulation, vibrations, sensor: Sensor) -> np.ndarray:
 def transducer_sample(carrier_angle: float, vibrations, sensor: Sensor) -> tuple[float, list[float]]:
     """Signal (m/s^2) and every planet's MF (1/m) at one instant.
 
-    The scalar form of :func:`modulation_functions` and :func:`sensor_signal`
-    in plain Python floats, for a co-simulation step where numpy's per-call
-    overhead would dominate.  ``vibrations`` holds V_1..V_N (m/s^2).
+    :func:`modulation_functions` and :func:`sensor_signal` for one carrier
+    angle, in plain Python floats through the same formula, for a
+    co-simulation step.
+
+    Parameters
+    ----------
+    carrier_angle : float
+        theta_c (rad).
+    vibrations : sequence of float
+        V_1..V_N (m/s^2).
+    sensor : Sensor
+
+    Returns
+    -------
+    signal : float
+    mf : list of float, length N
+
+    Raises
+    ------
+    ValueError
+        If ``sensor.window`` is neither "distance" nor "hann".
     """
-    planets = len(vibrations)
-    rr, rc = sensor.ring_radius, sensor.carrier_radius
-    base = carrier_angle - sensor.angle
-    step = 2 * math.pi / planets
-    mf = []
-    for n in range(planets):
-        cosine = math.cos(base + n * step)
-        if sensor.window == "distance":
-            mf.append(1.0 / math.sqrt(rr * rr + rc * rc - 2 * rr * rc * cosine))
-        elif sensor.window == "hann":
-            mf.append(sensor.hann_alpha * (1 - sensor.hann_beta * (1 - cosine) / 2) / (rr - rc))
-        else:
-            raise ValueError(f"sensor.window must be 'distance' or 'hann', got {sensor.window!r}")
-    signal = (rr - rc) * math.fsum(m * v for m, v in zip(mf, vibrations))
+    angle = sensor.angle
+    mf = [_modulation(carrier_angle + psi - angle, sensor, math) for psi in _planet_phases(len(vibrations))]
+    signal = (sensor.ring_radius - sensor.carrier_radius) * math.fsum(m * v for m, v in zip(mf, vibrations))
     return signal, mf
