@@ -20,10 +20,12 @@ import numpy as np
 
 from ..signals.acquisition import AntiAliasFilter, Decimator
 from ..config import GearSet
+from ..config.checks import require_positive
+from ..dynamics.channels import ChannelLayout
 from ..dynamics.engine import START_STATES, Engine
 from .record import Record
 from ..errors import InputError
-from .inputs import InputSchedule, check_positive
+from .inputs import InputSchedule
 from ..dynamics.kinematics import carrier_speed, kinematics
 from ..signals.sensor import COUPLINGS, coupled_vibrations, modulation_functions, sensor_signal
 
@@ -55,18 +57,18 @@ def record_length(
     default is 16 revolutions.  Giving both ``duration`` (s) and
     ``revolutions`` is an error.
     """
-    sample_rate = check_positive("sample_rate", sample_rate)
+    sample_rate = require_positive("sample_rate", sample_rate)
     if duration is not None and revolutions is not None:
         raise InputError("give either duration or revolutions, not both")
     if duration is None:
-        revolutions = DEFAULT_REVOLUTIONS if revolutions is None else check_positive("revolutions", revolutions)
+        revolutions = DEFAULT_REVOLUTIONS if revolutions is None else require_positive("revolutions", revolutions)
         speed = gearset.operation.input_speed if inputs is None else float(inputs.at(0.0)[0][()])
         f_carrier = kinematics(gearset, speed).carrier_frequency_hz
         if f_carrier <= 0:
             raise InputError("revolutions need a non-zero initial input_speed; give a duration instead")
         duration = revolutions / f_carrier
     else:
-        duration = check_positive("duration", duration)
+        duration = require_positive("duration", duration)
     samples = int(round(duration * sample_rate))
     if samples < 2:
         raise InputError(
@@ -183,9 +185,10 @@ def iter_simulation(
 
 
 def _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque) -> Record:
-    n = gearset.geometry.planets
-    mf = modulation_functions(angles, n, gearset.sensor)
-    signal = sensor_signal(mf, coupled_vibrations(coupling, values[:, 1], values[:, 2 + 2 * n :]), gearset.sensor)
+    layout = ChannelLayout(gearset.geometry.planets)
+    mf = modulation_functions(angles, layout.planets, gearset.sensor)
+    vibrations = coupled_vibrations(coupling, values[:, layout.ring_acc_y], values[:, layout.v])
+    signal = sensor_signal(mf, vibrations, gearset.sensor)
     time = (first + np.arange(count)) / sample_rate
     return Record.from_channels(time, angles, values, mf, signal, speed, torque)
 

@@ -5,19 +5,22 @@ torque (N*m) that apply from each instant on.  A run samples it at every
 output instant t_k and holds that value over [t_k, t_k + 1/fs), exactly as a
 fixed-step co-simulation master sets FMU inputs at its communication points.
 Before the first row the first row applies; after the last row, the last.
+
+Single values are checked by the shared family of
+:mod:`planetfmu.config.checks`; the schedule's columns are checked whole
+(vectorised) and their messages name the column, the row and the rule.
 """
 
 from __future__ import annotations
 
 import csv
-import math
-import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..config import GearSet
+from ..config.checks import require_finite
 from ..errors import InputError
 
 __all__ = ["InputSchedule", "INPUT_COLUMNS"]
@@ -54,7 +57,7 @@ class InputSchedule:
             for name, values in (("time", t), ("input_speed", speed), ("input_torque", torque)):
                 bad = np.nonzero(~np.isfinite(values))[0]
                 if bad.size:
-                    problems.append(f"{name} must be finite (row {bad[0] + 1} is {values[bad[0]]!r})")
+                    problems.append(f"{name} must be finite (row {bad[0] + 1} is {float(values[bad[0]])!r})")
             if np.any(np.diff(t) <= 0):
                 row = int(np.nonzero(np.diff(t) <= 0)[0][0]) + 2
                 problems.append(f"time must be strictly increasing (row {row})")
@@ -71,8 +74,27 @@ class InputSchedule:
 
     @classmethod
     def constant(cls, input_speed: float, input_torque: float) -> "InputSchedule":
-        """Inputs that never change."""
-        return cls(np.array([0.0]), np.array([float(input_speed)]), np.array([float(input_torque)]))
+        """Inputs that never change.
+
+        Parameters
+        ----------
+        input_speed : float
+            Sun speed (rad/s), >= 0.
+        input_torque : float
+            Sun torque (N*m).
+
+        Returns
+        -------
+        InputSchedule
+
+        Raises
+        ------
+        InputError
+            If either is not a finite number, or the speed is negative.
+        """
+        speed = require_finite("input_speed", input_speed)
+        torque = require_finite("input_torque", input_torque)
+        return cls(np.array([0.0]), np.array([speed]), np.array([torque]))
 
     @classmethod
     def from_gearset(cls, gearset: GearSet) -> "InputSchedule":
@@ -138,9 +160,3 @@ class InputSchedule:
         """True if speed and torque never change."""
         return bool(np.all(self.input_speed == self.input_speed[0]) and np.all(self.input_torque == self.input_torque[0]))
 
-
-def check_positive(name: str, value) -> float:
-    """``value`` as a float, or InputError if it is not a finite number > 0."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
-        raise InputError(f"{name} must be a finite number > 0, got {value!r}")
-    return float(value)
