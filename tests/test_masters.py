@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
+import gc
 import zipfile
 from xml.etree import ElementTree as ET
 
+import libcosimpy  # noqa: F401  a test dependency (the [test] extra): missing must fail, not skip
 import numpy as np
 import pytest
 
-pytest.importorskip("libcosimpy")
-from planetfmu.config import GearSet  # noqa: E402
-from planetfmu.masters import cosimulate  # noqa: E402
-from planetfmu.masters.libcosim_master import iter_run as iter_libcosim  # noqa: E402
-from planetfmu.masters.ssp_master import simulate_ssp_fmpy  # noqa: E402
-from planetfmu.fmi.build import build_fmus  # noqa: E402
-from planetfmu.runs.inputs import InputSchedule  # noqa: E402
-from planetfmu.runs.batch import Record  # noqa: E402
-from planetfmu.fmi.system_files import write_system_files  # noqa: E402
+import planetfmu as pf
+from planetfmu.config import GearSet
+from planetfmu.errors import FmuError, InputError
+from planetfmu.masters import MASTERS, cosimulate
+from planetfmu.masters.libcosim_master import iter_run as iter_libcosim
+from planetfmu.masters.ssp_master import simulate_ssp_fmpy
+from planetfmu.fmi.build import build_fmus
+from planetfmu.runs.inputs import InputSchedule
+from planetfmu.runs.batch import Record
+from planetfmu.fmi.system_files import write_system_files
 
 STEP = 2e-5
 
@@ -47,22 +50,64 @@ def test_libcosim_agrees_with_the_fmpy_master(fmu_dir, antialias, coupling):
         assert rel_rms(libcosim.columns()[name], column) < 1e-9, name
 
 
+def assert_same_record(record, reference, first=0, tolerance=1e-9):
+    """``record`` holds ``reference``'s samples from ``first`` on, column by column."""
+    assert record.time.size == reference.time.size - first
+    for name, column in reference.columns().items():
+        assert rel_rms(record.columns()[name], column[first:]) < tolerance, name
+
+
 @pytest.mark.parametrize("antialias", [False, True])
 @pytest.mark.parametrize("coupling", ["paper", "per-planet"])
-def test_fmpy_ssp_runner_agrees(fmu_dir, tmp_path, antialias, coupling):
+def test_ssp_master_gives_the_batch_record(fmu_dir, antialias, coupling):
+    # Jacobi with zero initial connectors, aligned by the master: with the
+    # acquisition delay every sample is there; without, sample 0 (the
+    # initialised state) never reaches fmpy's table, so the record starts at t_1.
+    options = dict(duration=0.004, antialias=antialias, coupling=coupling)
+    record = cosimulate(GearSet(), master="ssp", fmu_dir=fmu_dir, chunk_samples=37, **options)
+    reference = pf.simulate(GearSet(), **options)
+    assert_same_record(record, reference, first=0 if antialias else 1)
+    assert record.time[0] == (0.0 if antialias else STEP)
+
+
+def test_ssp_master_sets_constant_inputs_and_refuses_a_schedule(fmu_dir):
+    steady = InputSchedule.constant(190.0, 260.0)
+    record = cosimulate(GearSet(), master="ssp", fmu_dir=fmu_dir, duration=0.004, inputs=steady)
+    assert_same_record(record, pf.simulate(GearSet(), duration=0.004, inputs=steady))
+    with pytest.raises(InputError, match="inputs must be constant for the ssp master"):
+        cosimulate(GearSet(), master="ssp", fmu_dir=fmu_dir, duration=0.01, inputs=SCHEDULE)
+
+
+def test_fmpy_ssp_runner_table_is_one_step_late_and_starts_on_zeros(fmu_dir, tmp_path):
     for name in ("PlanetaryGearbox.fmu", "RingSensor.fmu"):
         (tmp_path / name).write_bytes((fmu_dir / name).read_bytes())
-    write_system_files(GearSet(), tmp_path, step_size=STEP, antialias=antialias)
-    rows = simulate_ssp_fmpy(tmp_path / f"PlanetaryChain_{coupling}.ssp", duration=0.004, step_size=STEP)
+    write_system_files(GearSet(), tmp_path, step_size=STEP, antialias=False)
+    rows = simulate_ssp_fmpy(tmp_path / "PlanetaryChain_paper.ssp", duration=0.004, step_size=STEP)
     assert rows.size == 200
-    reference = cosimulate(GearSet(), fmu_dir=fmu_dir, duration=0.004, antialias=antialias, coupling=coupling)
-    # Row k's sensor saw the gearbox outputs at t_k, which lag by D with antialias.
-    delay = 17 if antialias else 0
-    first = delay if antialias else 1  # row 0 sees the zero initial connector values
-    signal = rows["sensor.signal"][first:]
-    assert rel_rms(signal, reference.signal[first - delay : first - delay + signal.size]) < 1e-9
-    mf = rows["sensor.mf_3"][first:]
-    assert rel_rms(mf, reference.mf[first - delay : first - delay + mf.size, 2]) < 1e-9
+    reference = pf.simulate(GearSet(), duration=0.004, antialias=False)
+    # Row j: the gearbox after the step ending at t_{j+1}; the sensor from the
+    # gearbox outputs at t_j, row 0 from the zero initial connector values.
+    assert rows["sensor.signal"][0] == 0.0
+    assert rel_rms(rows["sensor.signal"][1:], reference.signal[1:]) < 1e-9
+    assert rel_rms(rows["gearbox.ring_acc_y"][:-1], reference.ring_acc_y[1:]) < 1e-9
+
+
+@pytest.mark.parametrize("master", MASTERS)
+def test_masters_take_the_acquisition_delay_from_the_fmu(fmu_dir, master, monkeypatch):
+    # The library's filter is made to claim another delay; the FMUs bundle their
+    # own copy, so a master that asks its FMU still aligns its record exactly.
+    from planetfmu.signals.acquisition import AntiAliasFilter
+
+    reference = pf.simulate(GearSet(), duration=0.002)
+    design = AntiAliasFilter.__post_init__
+
+    def wrong_delay(self):
+        design(self)
+        object.__setattr__(self, "delay_samples", 5)
+
+    monkeypatch.setattr(AntiAliasFilter, "__post_init__", wrong_delay)
+    assert AntiAliasFilter(50e3).delay_samples == 5
+    assert_same_record(cosimulate(GearSet(), master=master, fmu_dir=fmu_dir, duration=0.002), reference)
 
 
 def test_libcosim_runs_the_ssp_package(fmu_dir, tmp_path):
@@ -125,8 +170,6 @@ def test_cli_master_choice_and_system_files(tmp_path, capsys):
 
 
 def test_libcosim_needs_a_whole_nanosecond_step(fmu_dir):
-    from planetfmu.errors import InputError
-
     # 1/44100 s is 22675.7 ns: libcosim would cut it and every sample would drift.
     with pytest.raises(InputError, match="whole number of nanoseconds"):
         next(iter_libcosim(GearSet(), fmu_dir=fmu_dir, duration=0.01, sample_rate=44100.0))
@@ -151,8 +194,6 @@ def test_libcosim_applies_the_ssp_parameter_set(fmu_dir, tmp_path):
 
 
 def test_refused_steps_are_reported_with_the_fmu_message(fmu_dir):
-    from planetfmu.errors import FmuError
-
     # 20000 rad/s is past the stability limit: the gearbox refuses that step.
     bad = InputSchedule(np.array([0.0, 1e-3]), np.array([228.7, 20000.0]), np.array([150.0, 150.0]))
     with pytest.raises(FmuError, match="input_speed must stay below"):
@@ -168,3 +209,92 @@ def test_libcosim_leaves_the_users_system_files_alone(fmu_dir, tmp_path):
     before = {path: path.read_bytes() for path in written}
     Record.concatenate(list(iter_libcosim(GearSet(), fmu_dir=tmp_path, duration=0.002)))
     assert all(path.read_bytes() == content for path, content in before.items())
+
+
+def _broken_copy(fmu, path, change):
+    """A copy of ``fmu`` whose members go through ``change(name, data)`` (None drops the member)."""
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(path, "w") as target:
+        for item in source.infolist():
+            data = change(item.filename, source.read(item))
+            if data is not None:
+                target.writestr(item, data)
+    return path
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        # No shared library: FMU2Slave cannot load it.
+        (lambda name, data: None if name.startswith("binaries/") else data, "cannot load the FMU's shared library"),
+        # A corrupt build-time config: the slave's constructor raises, fmi2Instantiate returns NULL.
+        (lambda name, data: b"{not json" if name.endswith("planetfmu_config.json") else data, "fmi2Instantiate failed"),
+    ],
+    ids=["no-binary", "failing-instantiate"],
+)
+def test_a_failed_instantiation_leaves_no_folder_and_no_log_route(fmu_dir, tmp_path, monkeypatch, change, message):
+    import tempfile
+
+    from planetfmu.masters import fmu_instance
+
+    broken = _broken_copy(fmu_dir / "PlanetaryGearbox.fmu", tmp_path / "broken.fmu", change)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where the instance extracts the FMU
+    routes = set(fmu_instance._LOGS)
+    with pytest.raises(FmuError, match=message):
+        fmu_instance.FmuInstance(broken, "gearbox")
+    assert list(scratch.glob("planetfmu_fmu_*")) == []
+    assert set(fmu_instance._LOGS) == routes
+
+
+def test_a_failed_instantiation_reports_the_fmus_message(fmu_dir, tmp_path):
+    from planetfmu.masters.fmu_instance import FmuInstance
+
+    broken = _broken_copy(
+        fmu_dir / "PlanetaryGearbox.fmu", tmp_path / "broken.fmu",
+        lambda name, data: b"{not json" if name.endswith("planetfmu_config.json") else data,
+    )
+    with pytest.raises(FmuError, match="JSONDecodeError"):
+        FmuInstance(broken, "gearbox")
+
+
+@pytest.fixture
+def libcosim_releases(monkeypatch):
+    """Count the C objects libcosimpy frees (it frees them only in ``__del__``), with the cycle collector off."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+
+    released = []
+    for kind in (CosimExecution, CosimManipulator, CosimObserver):
+        def counting(self, free=kind.__del__, name=kind.__name__):
+            released.append(name)
+            free(self)
+
+        monkeypatch.setattr(kind, "__del__", counting)
+    enabled = gc.isenabled()
+    gc.disable()  # only an explicit release counts
+    yield released
+    if enabled:
+        gc.enable()
+
+
+def test_libcosim_releases_its_execution_when_the_run_ends(fmu_dir, libcosim_releases):
+    chunks = iter_libcosim(GearSet(), fmu_dir=fmu_dir, duration=0.002, chunk_samples=40)
+    next(chunks)
+    assert libcosim_releases == []
+    chunks.close()  # abandoned after one chunk
+    assert sorted(libcosim_releases) == ["CosimExecution", "CosimManipulator", "CosimObserver"]
+    libcosim_releases.clear()
+    Record.concatenate(list(iter_libcosim(GearSet(), fmu_dir=fmu_dir, duration=0.002)))
+    assert sorted(libcosim_releases) == ["CosimExecution", "CosimManipulator", "CosimObserver"]
+
+
+def test_libcosim_releases_its_execution_when_a_step_fails(fmu_dir, libcosim_releases):
+    bad = InputSchedule(np.array([0.0, 1e-3]), np.array([228.7, 20000.0]), np.array([150.0, 150.0]))
+    with pytest.raises(FmuError, match="libcosim: the step") as failure:
+        Record.concatenate(list(iter_libcosim(GearSet(), fmu_dir=fmu_dir, duration=0.004, inputs=bad)))
+    # The traceback (held by ``failure``) keeps the generator's frame alive: the
+    # execution must have been released before, not with that frame.
+    assert failure.traceback
+    assert sorted(libcosim_releases) == ["CosimExecution", "CosimManipulator", "CosimObserver"]

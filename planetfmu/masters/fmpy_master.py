@@ -4,13 +4,15 @@ Coupling is Gauss-Seidel: at each communication point t_k = k/fs the master
 sets the gearbox inputs (speed and torque sampled from the input schedule),
 steps the gearbox to t_k + 1/fs, passes its outputs to the sensor and steps
 the sensor, so the sensor sees the gearbox outputs of the same instant.
-``paper`` coupling wires ``ring_acc_y`` to every sensor input ``v_i``;
-``per-planet`` wires ``v_i`` to ``v_i``.
+The wiring is :func:`planetfmu.signals.sensor.sensor_connections` (``paper``:
+``ring_acc_y`` to every sensor input ``v_i``; ``per-planet``: ``v_i`` to
+``v_i``), the same the OSP and SSP files state.
 
 Without anti-aliasing the outputs after the step ending at t_k are the record
 at t_k (t_0 after initialisation), exactly as :func:`planetfmu.runs.batch.simulate`
 samples.  With anti-aliasing the gearbox acquires like a DAQ and its outputs
-lag by D = ``acquisition_delay_steps``; the master labels the outputs after
+lag by D = ``acquisition_delay_steps`` (read from the gearbox after
+initialisation); the master labels the outputs after
 the step ending at t_k with t_{k-D} and runs D steps past the end, which
 reproduces simulate()'s zero-delay record.
 """
@@ -23,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from ..config import GearSet
-from ..dynamics.engine import output_names
-from ..errors import InputError
+from ..dynamics.channels import ChannelLayout
+from ..signals.sensor import sensor_connections
+from . import record_from_outputs
 from .fmu_instance import FmuInstance
 from ..fmi.variables import gearbox_variables, sensor_variables, WINDOW_CODES
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
@@ -39,7 +42,17 @@ def _parameters(specs) -> dict:
 
 
 def run(gearset: GearSet, **options) -> Record:
-    """Run the FMU chain and return the whole record; options of :func:`iter_run`."""
+    """Run the FMU chain and return the whole record; options of :func:`iter_run`.
+
+    Returns
+    -------
+    Record
+
+    Raises
+    ------
+    InputError, FmuError
+        See :func:`iter_run`.
+    """
     return Record.concatenate(list(iter_run(gearset, **options)))
 
 
@@ -59,10 +72,20 @@ def iter_run(
 ) -> Iterator[Record]:
     """Co-simulate the two FMUs with fmpy and yield the record in chunks.
 
-    Options as :func:`planetfmu.runs.batch.iter_simulation` (the FMUs always
-    start on the periodic steady state, so there is no ``start``); ``fmu_dir`` is
-    where the FMUs are built (only if their sources or gear set changed);
-    ``fmus`` (gearbox, sensor) runs other FMUs with the same variables instead.
+    Parameters
+    ----------
+    gearset : GearSet
+    duration, revolutions, sample_rate, coupling, antialias, inputs, chunk_samples, progress
+        As :func:`planetfmu.runs.batch.iter_simulation` (the FMUs always start
+        on the periodic steady state, so there is no ``start``).
+    fmu_dir : str or Path
+        Where the FMUs are built (only if their sources or gear set changed).
+    fmus : (Path, Path), optional
+        Gearbox and sensor FMUs with the same variables to run instead.
+
+    Returns
+    -------
+    iterator of Record
 
     Raises
     ------
@@ -77,6 +100,12 @@ def iter_run(
     )
     gearbox_path, sensor_path = fmus if fmus is not None else _built(gearset, fmu_dir)
     n = gearset.geometry.planets
+    layout = ChannelLayout(n)
+    wiring = sensor_connections(coupling, n)
+    # One row per sample: the gearbox outputs read, then the sensor outputs read.
+    gb_names = ["carrier_angle"] + layout.names
+    se_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+    wired = [gb_names.index(source) for source, _ in wiring]  # gearbox value feeding each sensor input
     gearbox = FmuInstance(gearbox_path, "gearbox")
     sensor = None
     bar = None
@@ -87,27 +116,19 @@ def iter_run(
         gb_params["antialias"] = bool(antialias)
         se_params = _parameters(sensor_variables(gearset))
         se_params["window"] = WINDOW_CODES[gearset.sensor.window]
-        gb_out = gearbox.refs(["carrier_angle"] + output_names(n))
+        gb_out = gearbox.refs(gb_names)
         gb_in = gearbox.refs(["input_speed", "input_torque"])
-        se_in = sensor.refs(["carrier_angle"] + [f"v_{i}" for i in range(1, n + 1)])
-        se_out = sensor.refs(["signal"] + [f"mf_{i}" for i in range(1, n + 1)])
-        acc_y = 2  # index of ring_acc_y in the gearbox outputs read below
-        v_slice = slice(1 + 2 + 2 * n, 1 + 2 + 3 * n)
+        se_in_names = [target for _, target in wiring]
+        se_in = sensor.refs(se_in_names)
+        se_out = sensor.refs(se_names)
 
         def wire(gb_values):
-            wired = [gb_values[acc_y]] * n if coupling == "paper" else gb_values[v_slice]
-            return [gb_values[0]] + list(wired)
+            return [gb_values[i] for i in wired]
 
-        for fmu, params in ((gearbox, gb_params), (sensor, se_params)):
-            fmu.call(fmu.fmu.setupExperiment, None, 0.0)
-            fmu.call(fmu.fmu.enterInitializationMode)
-            fmu.set(params)
-        gearbox.call(gearbox.fmu.setReal, gb_in, [float(speeds[0]), float(torques[0])])
-        gearbox.call(gearbox.fmu.exitInitializationMode)
+        gearbox.initialise({**gb_params, "input_speed": float(speeds[0]), "input_torque": float(torques[0])})
         gb_values = gearbox.call(gearbox.fmu.getReal, gb_out)
-        sensor.call(sensor.fmu.setReal, se_in, wire(gb_values))
-        sensor.call(sensor.fmu.exitInitializationMode)
-        delay = gearbox.call(gearbox.fmu.getInteger, gearbox.refs(["acquisition_delay_steps"]))[0]
+        sensor.initialise({**se_params, **dict(zip(se_in_names, wire(gb_values)))})
+        delay = gearbox.integer("acquisition_delay_steps")
 
         rows: list[list[float]] = []
         first_label = 0
@@ -127,12 +148,12 @@ def iter_run(
             if label >= 0:
                 rows.append(list(gb_values) + list(sensor.fmu.getReal(se_out)))
             if len(rows) == chunk_samples:
-                yield _record(rows, first_label, fs, n, speeds, torques)
+                yield _record(gb_names + se_names, n, rows, first_label, fs, speeds, torques)
                 bar.update(len(rows))
                 first_label += len(rows)
                 rows = []
         if rows:
-            yield _record(rows, first_label, fs, n, speeds, torques)
+            yield _record(gb_names + se_names, n, rows, first_label, fs, speeds, torques)
             bar.update(len(rows))
     finally:
         if bar is not None:
@@ -147,11 +168,6 @@ def _built(gearset: GearSet, fmu_dir) -> tuple[Path, Path]:
     return built.gearbox, built.sensor
 
 
-def _record(rows, first, fs, n, speeds, torques) -> Record:
-    # Row layout: carrier_angle, the engine channels (output_names), signal, mf_1..mf_N.
-    data = np.array(rows)
-    index = first + np.arange(data.shape[0])
-    channels = data[:, 1 : 3 + 3 * n]
-    return Record.from_channels(
-        index / fs, data[:, 0], channels, data[:, 4 + 3 * n :], data[:, 3 + 3 * n], speeds[index], torques[index]
-    )
+def _record(names, planets, rows, first, fs, speeds, torques) -> Record:
+    index = first + np.arange(len(rows))
+    return record_from_outputs(dict(zip(names, np.array(rows).T)), planets, index, fs, speeds, torques)

@@ -10,10 +10,14 @@ gearbox outputs one step late.  Time-series observers record every step
 override manipulator.
 
 Record alignment: after step j the gearbox outputs describe t_{j-D}
-(D = acquisition delay, 0 without anti-aliasing) and the sensor outputs were
+(D = the gearbox's ``acquisition_delay_steps``, read from the FMU after
+initialisation like the fmpy master does; 0 without anti-aliasing) and the sensor outputs were
 computed from the gearbox outputs of step j-1, so sample k takes the gearbox
 values of step k+D and the sensor values of step k+D+1.  With that, the record
 equals the fmpy master's (and :func:`planetfmu.runs.batch.simulate`'s).
+
+The execution, its observer and manipulator are released when the run ends,
+fails or is abandoned (see :func:`iter_run`).
 """
 
 from __future__ import annotations
@@ -25,14 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..signals.acquisition import AntiAliasFilter
 from ..config import GearSet
-from ..dynamics.engine import output_names
+from ..dynamics.channels import ChannelLayout
 from ..errors import FmuError, InputError
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
 from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 from ..fmi.system_files import check_nanosecond_step, osp_structure
+from . import record_from_outputs
 
 __all__ = ["run", "iter_run", "libcosim_available"]
 
@@ -59,12 +63,28 @@ def iter_run(
     chunk_samples: int = 8192,
     progress: bool = False,
 ) -> Iterator[Record]:
-    """Co-simulate the two FMUs with libcosim; options as :func:`planetfmu.masters.fmpy_master.iter_run`.
+    """Co-simulate the two FMUs with libcosim and yield the record in chunks.
+
+    Parameters
+    ----------
+    gearset : GearSet
+    duration, revolutions, sample_rate, coupling, antialias, inputs, chunk_samples, progress
+        As :func:`planetfmu.runs.batch.iter_simulation` (no ``start``: the FMUs
+        start on the periodic steady state).  1/``sample_rate`` must be a whole
+        number of nanoseconds.
+    fmu_dir : str or Path
+        Where the FMUs are built (only if their sources or gear set changed).
+
+    Returns
+    -------
+    iterator of Record
 
     Raises
     ------
     InputError
         For invalid options, or if libcosimpy is not installed.
+    FmuError
+        If libcosim cannot load the system or a step fails.
     """
     if not libcosim_available():
         raise InputError("the libcosim master needs the libcosimpy package (pip install libcosimpy)")
@@ -96,74 +116,81 @@ def iter_run(
         raise FmuError(f"libcosim could not load the system: {error}") from None
     finally:
         shutil.rmtree(private, ignore_errors=True)
-    slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
-    gearbox, sensor = slaves["gearbox"], slaves["sensor"]
-    refs = {
-        slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-        for slave, index in slaves.items()
-    }
-    n = gearset.geometry.planets
-    channel_names = output_names(n)
-    gearbox_names = ["carrier_angle"] + channel_names
-    sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
-    observer = CosimObserver.create_time_series(buffer_size=2 * chunk_samples + 64)
-    execution.add_observer(observer)
-    for name in gearbox_names:
-        observer.start_time_series(gearbox, refs["gearbox"][name], CosimVariableType.REAL)
-    for name in sensor_names:
-        observer.start_time_series(sensor, refs["sensor"][name], CosimVariableType.REAL)
-    speeds, torques = inputs.at(np.arange(total) / fs)
-    input_refs = [refs["gearbox"]["input_speed"], refs["gearbox"]["input_torque"]]
-    execution.real_initial_value(gearbox, input_refs[0], float(speeds[0]))
-    execution.real_initial_value(gearbox, input_refs[1], float(torques[0]))
-    override = CosimManipulator.create_override()
-    execution.add_manipulator(override)
-    delay = AntiAliasFilter(fs).delay_samples if antialias else 0
-    varying = not inputs.is_constant
-
-    def series(slave: str, name: str, first: int, count: int) -> np.ndarray:
-        # libcosimpy 0.0.6 returns one sample fewer than asked for: ask for one more.
-        _, steps, values = observer.time_series_real_samples(slaves[slave], refs[slave][name], first, count + 1)
-        steps, values = steps[:count], values[:count]
-        if len(steps) != count or steps[0] != first:
-            raise RuntimeError(f"libcosim observer returned {len(steps)} steps from {steps[:1]} for {first}..{first + count - 1}")
-        return np.asarray(values)
-
-    bar = sample_progress(total, "libcosim", progress)
-    # Call c of execution.step() advances from t_{c-1} to t_c (the first call also
-    # initialises); the time-series observer then serves samples 0..c-1, sample 0
-    # being the initialised state and sample j the state at t_j.
-    steps_done = 0
+    observer = override = bar = None
     try:
+        slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+        gearbox, sensor = slaves["gearbox"], slaves["sensor"]
+        refs = {
+            slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+            for slave, index in slaves.items()
+        }
+        n = gearset.geometry.planets
+        gearbox_names = ["carrier_angle"] + ChannelLayout(n).names
+        sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+        delay_ref = refs["gearbox"]["acquisition_delay_steps"]
+        observer = CosimObserver.create_time_series(buffer_size=2 * chunk_samples + 64)
+        execution.add_observer(observer)
+        for name in gearbox_names:
+            observer.start_time_series(gearbox, refs["gearbox"][name], CosimVariableType.REAL)
+        for name in sensor_names:
+            observer.start_time_series(sensor, refs["sensor"][name], CosimVariableType.REAL)
+        observer.start_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
+        speeds, torques = inputs.at(np.arange(total) / fs)
+        input_refs = [refs["gearbox"]["input_speed"], refs["gearbox"]["input_torque"]]
+        execution.real_initial_value(gearbox, input_refs[0], float(speeds[0]))
+        execution.real_initial_value(gearbox, input_refs[1], float(torques[0]))
+        override = CosimManipulator.create_override()
+        execution.add_manipulator(override)
+        varying = not inputs.is_constant
+
+        def series(slave: str, name: str, first: int, count: int, kind: str = "real") -> np.ndarray:
+            samples = observer.time_series_real_samples if kind == "real" else observer.time_series_integer_samples
+            # libcosimpy 0.0.6 returns one sample fewer than asked for: ask for one more.
+            _, steps, values = samples(slaves[slave], refs[slave][name], first, count + 1)
+            steps, values = steps[:count], values[:count]
+            if len(steps) != count or steps[0] != first:
+                raise FmuError(
+                    f"libcosim observer returned {len(steps)} steps from {steps[:1]} for {first}..{first + count - 1}"
+                )
+            return np.asarray(values)
+
+        def step(k: int) -> None:
+            # Call k + 1 of execution.step() runs the step from t_k (the first call
+            # also initialises); the time-series observer then serves samples
+            # 0..k + 1, sample 0 being the initialised state and sample j the state at t_j.
+            if varying:
+                m = min(k, total - 1)  # beyond the record the last inputs are held
+                override.slave_real_values(gearbox, input_refs, [float(speeds[m]), float(torques[m])])
+            if not execution.step():
+                raise FmuError(
+                    f"libcosim: the step from t = {k / fs!r} s failed (an FMU refused it; its message is in the log above)"
+                )
+
+        step(0)
+        # The FMU says how far its outputs lag (set on initialisation, constant after).
+        delay = int(series("gearbox", "acquisition_delay_steps", 0, 1, kind="integer")[0])
+        observer.stop_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
+        steps_done = 1
+        bar = sample_progress(total, "libcosim", progress)
         for first in range(0, total, chunk_samples):
             count = min(chunk_samples, total - first)
             needed = first + count + delay + 1  # sensor samples up to first+count-1+D+1
             while steps_done < needed:
-                k = steps_done  # this call runs the step from t_k
-                if varying:
-                    m = min(k, total - 1)
-                    override.slave_real_values(gearbox, input_refs, [float(speeds[m]), float(torques[m])])
-                if not execution.step():
-                    raise FmuError(
-                        f"libcosim: the step from t = {k / fs!r} s failed (an FMU refused it; its message is in the log above)"
-                    )
+                step(steps_done)
                 steps_done += 1
             g0 = first + delay
             columns = {name: series("gearbox", name, g0, count) for name in gearbox_names}
             columns.update({name: series("sensor", name, g0 + 1, count) for name in sensor_names})
-            index = first + np.arange(count)
-            yield Record.from_channels(
-                index / fs,
-                columns["carrier_angle"],
-                np.column_stack([columns[name] for name in channel_names]),
-                np.column_stack([columns[f"mf_{i}"] for i in range(1, n + 1)]),
-                columns["signal"],
-                speeds[index],
-                torques[index],
-            )
+            yield record_from_outputs(columns, n, first + np.arange(count), fs, speeds, torques)
             bar.update(count)
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
+        # libcosimpy frees its C objects (and with the execution the FMU
+        # instances) only in __del__: drop the last references now, so that
+        # they go here and not whenever the generator's frame is collected
+        # (a traceback of a failed run keeps that frame alive).
+        del execution, observer, override
 
 
 def run(gearset: GearSet, **options) -> Record:
