@@ -196,7 +196,8 @@ def test_libcosim_applies_the_ssp_parameter_set(fmu_dir, tmp_path):
 def test_refused_steps_are_reported_with_the_fmu_message(fmu_dir):
     # 20000 rad/s is past the stability limit: the gearbox refuses that step.
     bad = InputSchedule(np.array([0.0, 1e-3]), np.array([228.7, 20000.0]), np.array([150.0, 150.0]))
-    with pytest.raises(FmuError, match="input_speed must stay below"):
+    # The FMU's own message, whatever the engine's wording of the limit.
+    with pytest.raises(FmuError, match=r"discard\)\. PlanetaryGearbox at t = 0\.001 s: input_speed .*20000 rad/s"):
         cosimulate(GearSet(), fmu_dir=fmu_dir, duration=0.004, inputs=bad)
     with pytest.raises(FmuError, match="libcosim: the step from t = 0.001"):
         Record.concatenate(list(iter_libcosim(GearSet(), fmu_dir=fmu_dir, duration=0.004, inputs=bad)))
