@@ -157,7 +157,7 @@ def iter_run(
         def step(k: int) -> None:
             # Call k + 1 of execution.step() runs the step from t_k (the first call
             # also initialises); the time-series observer then serves samples
-            # 0..k + 1, sample 0 being the initialised state and sample j the state at t_j.
+            # 0..k, sample 0 being the initialised state and sample j the state at t_j.
             if varying:
                 m = min(k, total - 1)  # beyond the record the last inputs are held
                 override.slave_real_values(gearbox, input_refs, [float(speeds[m]), float(torques[m])])
