@@ -98,8 +98,9 @@ def test_first_harmonic_sidebands_are_asymmetric(paper_gearset, records):
 
 
 def test_point_sampling_aliases_and_acquisition_removes_it(paper_gearset, records):
-    # Why acquisition exists: without it the stiffness jumps fold into the
-    # forbidden bins only a few tens of dB down .
+    # Why acquisition exists: without it the harmonics of the stiffness jumps
+    # above the Nyquist frequency fold into the forbidden bins, only a few tens
+    # of dB down.
     plain = lines_of(paper_gearset, records["paper", False])
     filtered = lines_of(paper_gearset, records["paper", True])
     assert worst_forbidden_db(plain, "paper_rule", 1) > -50
