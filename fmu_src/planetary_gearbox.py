@@ -3,6 +3,8 @@
 Inputs input_speed (rad/s) and input_torque (N*m) are held over each
 communication step; outputs are the state at its end (or, with the parameter
 antialias, the DAQ-like acquisition delayed by acquisition_delay_steps).
+The stream keeps the instance's time (from setupExperiment's startTime) and
+refuses, unchanged, every step it cannot take; this class only translates.
 """
 
 import importlib
@@ -17,6 +19,12 @@ fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 streaming = importlib.import_module(LIBRARY + ".runs.stream")
 errors = importlib.import_module(LIBRARY + ".errors")
 
+NOT_INITIALISED = (
+    "the instance has no initialised state to step from (it was not initialised, was terminated, "
+    "or a state saved before fmi2ExitInitializationMode or after fmi2Terminate was restored); "
+    "restore a state saved in step mode"
+)
+
 
 class PlanetaryGearbox(Fmi2Slave):
     author = "planetfmu"
@@ -30,20 +38,25 @@ class PlanetaryGearbox(Fmi2Slave):
         outputs = [s.name for s in self._specs if s.causality == "output" and s.type == "Real"]
         self._channels = outputs[3:]  # after carrier_angle, carrier_speed, mesh_frequency
         self._stream = None
+        self._start_time = 0.0
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._start_time = start_time  # the stream starts there at fmi2ExitInitializationMode
 
     def exit_initialization_mode(self):
-        self._stream = self._new_stream()
+        self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque)
         self.acquisition_delay_steps = self._stream.delay_steps
         self._publish(self._stream.outputs())
 
-    def _new_stream(self, input_speed=None, input_torque=None):
+    def _new_stream(self, parameters, input_speed, input_torque):
         try:
-            gearset = fmi.gearset_from_parameters(fmi.parameter_values(self, self._specs), self._base)
+            gearset = fmi.gearset_from_parameters(parameters, self._base)
             return streaming.GearboxStream(
                 gearset,
-                antialias=self.antialias,
-                input_speed=self.input_speed if input_speed is None else input_speed,
-                input_torque=self.input_torque if input_torque is None else input_torque,
+                antialias=parameters["antialias"],
+                input_speed=input_speed,
+                input_torque=input_torque,
+                start_time=self._start_time,
             )
         except (errors.ConfigError, errors.InputError) as error:
             self.log(f"PlanetaryGearbox: {error}", Fmi2Status.error)
@@ -55,26 +68,35 @@ class PlanetaryGearbox(Fmi2Slave):
 
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
+        state["_start_time"] = self._start_time
         state["_stream"] = None if self._stream is None else self._stream.get_state()
         return state
 
     def _set_fmu_state(self, state):
         state = dict(state)
-        stream = state.pop("_stream", None)
+        saved = state.pop("_stream", None)
+        stream = None
+        if saved is not None:
+            # Rebuild from the saved parameters and engine inputs (the input
+            # variables may hold a value a refused step did not take) before
+            # anything changes.
+            parameters = {s.name: state[s.name] for s in self._specs if s.causality == "parameter"}
+            engine = saved["engine"]
+            stream = self._new_stream(parameters, engine["input_speed"], engine["input_torque"])
+            try:
+                stream.set_state(saved)
+            except errors.InputError as error:
+                self.log(f"PlanetaryGearbox: cannot restore the FMU state: {error}", Fmi2Status.error)
+                raise
         super()._set_fmu_state(state)
-        self._stream = None
-        if stream is not None:
-            # Start from the saved engine's inputs: the input variables may hold a
-            # value the engine refused (a rejected step leaves them set).
-            engine = stream["engine"]
-            self._stream = self._new_stream(engine["input_speed"], engine["input_torque"])
-            self._stream.set_state(stream)
+        self._stream = stream
 
     def do_step(self, current_time, step_size):
+        if self._stream is None:
+            self.log(f"PlanetaryGearbox at t = {current_time!r} s: {NOT_INITIALISED}", Fmi2Status.error)
+            return False
         try:
-            if not step_size > 0:
-                raise errors.InputError(f"the communication step size must be > 0 s, got {step_size!r}")
-            out = self._stream.step(step_size, self.input_speed, self.input_torque)
+            out = self._stream.step(step_size, self.input_speed, self.input_torque, at=current_time)
         except errors.InputError as error:
             self.log(f"PlanetaryGearbox at t = {current_time!r} s: {error}", Fmi2Status.error)
             return False

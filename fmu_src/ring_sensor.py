@@ -1,7 +1,8 @@
 """RingSensor: FMI 2.0 co-simulation slave applying the paper's modulation (eq. 2-3).
 
 Inputs carrier_angle (rad) and v_1..v_N (m/s2); outputs signal (m/s2) and
-mf_1..mf_N (1/m), computed from the inputs of the same instant.
+mf_1..mf_N (1/m), computed from the inputs of the same instant.  The sensor
+has no dynamic state: any step size and communication point will do.
 """
 
 import importlib
@@ -15,6 +16,11 @@ LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique 
 fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 sensor = importlib.import_module(LIBRARY + ".signals.sensor")
 errors = importlib.import_module(LIBRARY + ".errors")
+
+NOT_INITIALISED = (
+    "the instance is not initialised (it was not initialised, was terminated, or a state saved before "
+    "fmi2ExitInitializationMode or after fmi2Terminate was restored); restore a state saved in step mode"
+)
 
 
 class RingSensor(Fmi2Slave):
@@ -30,24 +36,43 @@ class RingSensor(Fmi2Slave):
         self._sensor = None
 
     def exit_initialization_mode(self):
+        self._sensor = self._new_sensor(fmi.parameter_values(self, self._specs))
+        self._update()
+
+    def _new_sensor(self, parameters):
         try:
-            self._sensor = fmi.sensor_from_parameters(fmi.parameter_values(self, self._specs))
+            return fmi.sensor_from_parameters(parameters)
         except errors.ConfigError as error:
             self.log(f"RingSensor: {error}", Fmi2Status.error)
             raise
-        self._update()
+
+    def terminate(self):
+        self._sensor = None
+
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["_initialised"] = self._sensor is not None
+        return state
 
     def _set_fmu_state(self, state):
+        state = dict(state)
+        initialised = state.pop("_initialised", True)
+        parameters = {s.name: state[s.name] for s in self._specs if s.causality == "parameter"}
+        new = self._new_sensor(parameters) if initialised else None
         super()._set_fmu_state(state)
-        self._sensor = fmi.sensor_from_parameters(fmi.parameter_values(self, self._specs))
+        self._sensor = new
 
     def do_step(self, current_time, step_size):
-        if not step_size > 0:
-            self.log(f"RingSensor at t = {current_time!r} s: the communication step size must be > 0 s, got {step_size!r}", Fmi2Status.error)
+        where = f"RingSensor at t = {current_time!r} s"
+        if self._sensor is None:
+            self.log(f"{where}: {NOT_INITIALISED}", Fmi2Status.error)
+            return False
+        if not (math.isfinite(step_size) and step_size > 0):
+            self.log(f"{where}: step size must be a finite number > 0 s, got {step_size!r}", Fmi2Status.error)
             return False
         bad = [name for name in ["carrier_angle"] + self._inputs if not math.isfinite(getattr(self, name))]
         if bad:
-            self.log(f"RingSensor at t = {current_time!r} s: input {bad[0]} must be finite, got {getattr(self, bad[0])!r}", Fmi2Status.error)
+            self.log(f"{where}: input {bad[0]} must be finite, got {getattr(self, bad[0])!r}", Fmi2Status.error)
             return False
         self._update()
         return True
