@@ -1,8 +1,9 @@
-"""Each master script in simulations/ runs on a short span and gives the physics it claims."""
+"""Each master script in simulations/ runs through the FMUs on a short span and gives the physics it claims."""
 
 from __future__ import annotations
 
 import importlib.util
+import math
 from pathlib import Path
 
 import numpy as np
@@ -10,9 +11,11 @@ import pytest
 
 from planetfmu.config import GearSet
 from planetfmu.fmi.build import build_fmus
-from planetfmu.dynamics.kinematics import carrier_speed
 
 SIMULATIONS = Path(__file__).resolve().parent.parent / "simulations"
+# Graja et al., Table 1: tooth counts, planets, transducer radii (m), 150 N*m on the sun.
+ZS, ZP, ZR, N = 39, 27, 93, 4
+R_RING, R_CARRIER = 0.186, 0.132
 
 
 def load(name):
@@ -20,6 +23,22 @@ def load(name):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def mf_coefficients(summed: bool, orders: int = 12, samples: int = 4096) -> np.ndarray:
+    """|Fourier coefficient| of Graja et al.'s eq. (2) (summed over the N planets or of one), index m + orders."""
+    theta = 2 * math.pi * np.arange(samples) / samples
+
+    def mf(t):
+        return 1.0 / np.sqrt(R_RING**2 + R_CARRIER**2 - 2 * R_RING * R_CARRIER * np.sin(t))
+
+    values = sum(mf(theta + 2 * math.pi * i / N) for i in range(N)) if summed else mf(theta)
+    c = np.abs(np.fft.fft(values)) / samples
+    return np.concatenate([c[-orders:], c[: orders + 1]])
+
+
+def db(ratio):
+    return 20 * math.log10(ratio)
 
 
 @pytest.fixture(scope="module")
@@ -30,31 +49,113 @@ def fmu_dir(tmp_path_factory):
 
 
 def test_paper_reproduction(fmu_dir, tmp_path):
+    # Through the FMUs, 2 revolutions: the report says where the record came
+    # from, and the Table 3 family around 3000 Hz has the levels the summed
+    # eq. (2) gives (McFadden & Smith 1985; -22.0, -36.6, -50.2 dB), the
+    # 2000 Hz family none (Parker 2000: planet modes only).
     result = load("paper_reproduction").run(tmp_path, revolutions=2, fmu_dir=fmu_dir, progress=False)
-    assert (tmp_path / "report.md").exists() and len(result["figures"]) == 9
+    assert [p.name for p in result["figures"]] == sorted(p.name for p in tmp_path.glob("fig*.png"))
+    assert len(result["figures"]) == 9
     assert "fmpy master" in (tmp_path / "report.md").read_text()
+    lines = result["analysis"].lines["paper"]
+    c = mf_coefficients(summed=True)
+    for m in (4, 8, 12):
+        for sign in (1, -1):
+            level = db(lines[3, sign * m].amplitude / lines[3, 0].amplitude)
+            # One revolution is analysed (9300 samples, 0.1 short of two): 0.05 dB
+            # covers its leakage (measured 0.016 dB).
+            assert level == pytest.approx(db(c[m + 12] / c[12]), abs=0.05), sign * m
+    assert max(lines[2, m].amplitude for m in range(-12, 13)) < 1e-6 * lines[3, 0].amplitude
 
 
 def test_sideband_couplings(fmu_dir):
-    result = load("sideband_couplings").run(revolutions=4, harmonics=(1, 3), fmu_dir=fmu_dir)
-    # docs/model.md, 'Sidebands' rules, with the acquisition's margin (>= 50 dB).
+    # 3 whole revolutions; the 0.05 makes sure the record, rounded to whole
+    # samples, still holds the third (3 revolutions are 13950.15 samples).
+    result = load("sideband_couplings").run(revolutions=3.05, harmonics=(1, 3), fmu_dir=fmu_dir)
+    # docs/model.md, 'Sidebands' rules, with the acquisition's margin (>= 50 dB;
+    # measured -68 to -78 dB, the leakage floor of 3 analysed revolutions).
     for coupling in ("paper", "per-planet"):
         assert all(margin < -50 for margin in result[coupling]["forbidden_margin_db"].values()), coupling
+    summed, single = mf_coefficients(summed=True), mf_coefficients(summed=False)
+    # Paper coupling: sidebands m*f_c, m a multiple of N, relative to the mesh
+    # line as the summed MF's coefficients (0.05 dB: leakage, measured 0.01 dB).
+    paper = {(l.harmonic, l.order): l.amplitude for l in result["paper"]["lines"]}
+    for k in (1, 3):
+        for m in (-8, -4, 4, 8):
+            assert db(paper[k, m] / paper[k, 0]) == pytest.approx(db(summed[m + 12] / summed[12]), abs=0.05), (k, m)
+    # Per-planet coupling: only (k*Zr + m) multiples of N, each with one MF's
+    # coefficient; k = 1 keeps -1, +3, -5, +7, strongest at -1 and asymmetric
+    # (McFadden & Smith 1985; Inalpolat & Kahraman 2009).
+    planet = {(l.harmonic, l.order): l.amplitude for l in result["per-planet"]["lines"]}
+    for k, reference in ((1, -1), (3, 1)):
+        allowed = [m for m in range(-12, 13) if (k * ZR + m) % N == 0]
+        assert reference in allowed and max(allowed, key=lambda m: planet[k, m]) == reference
+        for m in allowed:
+            expected = db(single[m + 12] / single[reference + 12])
+            assert db(planet[k, m] / planet[k, reference]) == pytest.approx(expected, abs=0.05), (k, m)
+    assert db(planet[1, 1] / planet[1, -1]) < -60  # the mirror of the strongest sideband is absent
 
 
 def test_torque_step(fmu_dir):
+    # Static load sharing (Lin & Parker 1999; docs/model.md): each planet's
+    # ring mesh carries T/(N r_bs) on average, r_bs = Zs m cos(20 deg)/2 the
+    # sun's base radius: 1023.2 N at 150 N*m, 2046.5 N at 300 N*m.
     result = load("torque_step").run(duration=0.1, step_time=0.05, fmu_dir=fmu_dir)
-    # Static load sharing is linear in the torque: twice the torque, twice the mean force.
-    assert result["mean_force_after"] / result["mean_force_before"] == pytest.approx(2.0, rel=0.02)
+    base_radius = ZS * 2e-3 / 2 * math.cos(math.radians(20))
+    # Each window holds 10 mesh cycles to within a sample, and the force
+    # swings by +/-50 % over a cycle; that leaves ~1e-3 in the mean (measured 2e-4).
+    assert result["mean_force_before"] == pytest.approx(150 / (N * base_radius), rel=2e-3)
+    assert result["mean_force_after"] == pytest.approx(300 / (N * base_radius), rel=2e-3)
+    # Every planet carries the same share, on its sun and ring mesh alike (moment
+    # balance of the planet); one planet's mean is less averaged (measured 1.4e-3).
+    record = result["record"]
+    after = record.time > 0.09
+    for force in (record.ring_mesh_force[after], record.sun_mesh_force[after]):
+        assert force.mean(axis=0) == pytest.approx(np.full(N, 300 / (N * base_radius)), rel=5e-3)
 
 
-def test_run_up(fmu_dir):
-    result = load("run_up").run(start_rpm=1500, end_rpm=1600, duration=0.02, hold=5e-3, fmu_dir=fmu_dir)
-    recorded, commanded = result["recorded_carrier_speed"][2:-2], result["commanded_carrier_speed"][2:-2]
-    # np.gradient mixes the samples on both sides: keep only samples whose
-    # neighbours share their commanded speed.
-    change = np.abs(np.diff(commanded)) > 0
-    steady = ~(np.append(change, False) | np.insert(change, 0, False))
-    assert recorded[steady] == pytest.approx(commanded[steady], rel=1e-9)
-    gs = GearSet()
-    assert commanded[-1] > commanded[0] and commanded[0] == pytest.approx(carrier_speed(gs, 1500 * np.pi / 30), rel=1e-9)
+def _peak_near(signal, sample_rate, expected, band=0.3, padding=16):
+    """Frequency (Hz) of the largest Hann-windowed, zero-padded spectrum value within +/-band of ``expected``."""
+    window = 0.5 - 0.5 * np.cos(2 * math.pi * np.arange(signal.size) / signal.size)
+    size = padding * signal.size
+    amplitude = np.abs(np.fft.rfft(signal * window, size))
+    frequency = np.arange(amplitude.size) * sample_rate / size
+    near = np.abs(frequency - expected) <= band * expected
+    return frequency[near][np.argmax(amplitude[near])]
+
+
+def test_run_up_mesh_line_follows_the_speed(fmu_dir, tmp_path):
+    # Three 30 ms holds from 1500 rpm: mesh frequencies 687, 791, 896 Hz,
+    # 3 bins (33 Hz) apart, clear of the lowest natural mode (about 500 Hz).
+    hold = 0.03
+    result = load("run_up").run(start_rpm=1500, end_rpm=2183.6, duration=3 * hold, hold=hold, fmu_dir=fmu_dir,
+                                figure=tmp_path / "run_up.png")
+    record = result["record"]
+    fs = record.sample_rate
+    changes = np.flatnonzero(np.diff(record.input_speed)) + 1
+    starts = np.concatenate([[0], changes])
+    stops = np.concatenate([changes, [record.time.size]])
+    assert starts.size == 3
+    expected, measured = [], []
+    for start, stop in zip(starts, stops):
+        sun = record.input_speed[start]
+        # Graja et al., section 6: f_c = f_s Zs/(Zs + Zr), GMF = Zr f_c.
+        f_mesh = ZR * ZS / (ZS + ZR) * sun / (2 * math.pi)
+        expected.append(f_mesh)
+        measured.append(_peak_near(record.signal[start:stop], fs, f_mesh))
+    expected, measured = np.array(expected), np.array(measured)
+    assert expected == pytest.approx([686.9, 791.2, 895.6], abs=0.1)
+    resolution = 1 / hold
+    # The search band (+/-30 %) holds the neighbouring holds' mesh frequencies,
+    # so a line that stayed put would be found where it stayed.
+    assert np.all(0.7 * expected[1:] < expected[:-1]) and np.all(expected[1:] < 1.3 * expected[:-1])
+    # In each hold the strongest line near it sits at Zr*f_c of that hold's speed ...
+    assert np.abs(measured - expected) == pytest.approx(0, abs=resolution)
+    # ... so it moves with the speed, by the kinematic step (3 bins).
+    assert np.diff(measured) == pytest.approx(np.diff(expected), abs=resolution)
+    assert np.all(np.diff(measured) > 2 * resolution)
+    # The script's own table (its figure's data) finds the same lines.
+    holds = result["holds"]
+    assert holds["expected_hz"] == pytest.approx(expected, rel=1e-12)
+    assert holds["measured_hz"] == pytest.approx(measured, abs=resolution / 16)
+    assert result["figure"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
