@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
+from planetfmu.config import GearSet, Geometry
 from planetfmu.dynamics.kinematics import kinematics
 
 
@@ -25,3 +28,16 @@ def test_mesh_frequency_identity(paper_gearset):
     assert g.ring_teeth * kin.carrier_frequency_hz == pytest.approx(
         g.sun_teeth * (kin.sun_frequency_hz - kin.carrier_frequency_hz), rel=1e-14
     )
+
+
+def test_another_gear_set_at_another_speed():
+    # Zs = Zp = 30, Zr = 90, N = 3 (the tooth counts of tests/conftest.py's
+    # Lin & Parker set) at 600 rpm: f_s = 10 Hz, r = 30/120 = 1/4, f_c = 2.5 Hz,
+    # GMF = 90*2.5 = 225 Hz, planet pass 3*2.5 = 7.5 Hz (by hand, not from the code).
+    gearset = GearSet(geometry=Geometry(planets=3, sun_teeth=30, planet_teeth=30, ring_teeth=90))
+    kin = kinematics(gearset, input_speed=600 * 2 * math.pi / 60)
+    assert kin.sun_frequency_hz == pytest.approx(10.0, rel=1e-14)
+    assert kin.ratio == pytest.approx(0.25, rel=1e-14)
+    assert kin.carrier_frequency_hz == pytest.approx(2.5, rel=1e-14)
+    assert kin.mesh_frequency_hz == pytest.approx(225.0, rel=1e-14)
+    assert kin.planet_pass_frequency_hz == pytest.approx(7.5, rel=1e-14)
