@@ -14,7 +14,26 @@ from planetfmu.reports.paper import run_paper
 
 
 def run(out_dir="results", *, revolutions=16.0, fmu_dir=DEFAULT_FMU_DIR, gearset=None, progress=True) -> dict:
-    """Write the reproduction into ``out_dir``; returns :func:`planetfmu.reports.paper.run_paper`'s dict."""
+    """Write the reproduction into ``out_dir``, with the record produced by the FMUs under the fmpy master.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Output directory (created if missing).
+    revolutions : float
+        Record length in carrier revolutions (-).
+    fmu_dir : str or Path
+        Where the FMUs are (built if missing or stale).
+    gearset : GearSet, optional
+        Default the paper's Table 1.
+    progress : bool
+        Show progress bars on stderr.
+
+    Returns
+    -------
+    dict
+        :func:`planetfmu.reports.paper.run_paper`'s result.
+    """
 
     def through_fmus(gs, **options):
         return cosimulate(gs, fmu_dir=fmu_dir, **options)

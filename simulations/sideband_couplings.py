@@ -17,7 +17,29 @@ RULES = {"paper": "paper_rule", "per-planet": "per_planet_rule"}
 
 
 def run(*, revolutions=16.0, harmonics=(1, 2, 3), orders=12, fmu_dir=DEFAULT_FMU_DIR, gearset=None) -> dict:
-    """Per coupling: the lines, and per harmonic the worst disallowed line relative to the best allowed (dB)."""
+    """Run both couplings through the FMUs and measure how far the disallowed sideband lines are down.
+
+    Parameters
+    ----------
+    revolutions : float
+        Record length in carrier revolutions (-); the spectrum uses the whole ones.
+    harmonics : tuple of int
+        Mesh harmonics k analysed.
+    orders : int
+        Largest |m| of the lines k*f_mesh + m*f_c.
+    fmu_dir : str or Path
+        Where the FMUs are (built if missing or stale).
+    gearset : GearSet, optional
+        Default the paper's Table 1.
+
+    Returns
+    -------
+    dict
+        Per coupling (``paper``, ``per-planet``): ``lines`` (list of
+        :class:`~planetfmu.signals.spectrum.Line`) and ``forbidden_margin_db``
+        (harmonic -> strongest line the coupling's rule forbids over the
+        strongest it allows, dB).
+    """
     gearset = gearset or GearSet()
     kin = kinematics(gearset)
     g = gearset.geometry

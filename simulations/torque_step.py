@@ -14,7 +14,27 @@ from planetfmu.runs.inputs import InputSchedule
 
 
 def run(*, duration=0.4, step_time=0.2, torque_before=150.0, torque_after=300.0, fmu_dir=DEFAULT_FMU_DIR, gearset=None) -> dict:
-    """Record and the mean ring-mesh force (N) over the last 20 % before and after the step."""
+    """Drive the gearbox FMU with a torque step and measure the mean ring-mesh force before and after it.
+
+    Parameters
+    ----------
+    duration : float
+        Record length (s).
+    step_time : float
+        Instant of the step (s).
+    torque_before, torque_after : float
+        Input torque on the sun before and after the step (N*m).
+    fmu_dir : str or Path
+        Where the FMUs are (built if missing or stale).
+    gearset : GearSet, optional
+        Default the paper's Table 1; the speed stays at its operating point.
+
+    Returns
+    -------
+    dict
+        ``record``; ``mean_force_before`` and ``mean_force_after``: the ring-mesh
+        force averaged over all planets and the last 20 % of each span (N).
+    """
     gearset = gearset or GearSet()
     speed = gearset.operation.input_speed
     inputs = InputSchedule(np.array([0.0, step_time]), np.array([speed, speed]), np.array([torque_before, torque_after]))
