@@ -13,8 +13,8 @@ from planetfmu.config import GearSet
 from planetfmu.fmi.build import build_fmus
 
 SIMULATIONS = Path(__file__).resolve().parent.parent / "simulations"
-# Graja et al., Table 1: tooth counts, planets, transducer radii (m), 150 N*m on the sun.
-ZS, ZP, ZR, N = 39, 27, 93, 4
+# Graja et al., Table 1: sun and ring teeth, planets, transducer radii (m).
+ZS, ZR, N = 39, 93, 4
 R_RING, R_CARRIER = 0.186, 0.132
 
 
