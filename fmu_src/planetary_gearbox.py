@@ -26,6 +26,7 @@ NOT_INITIALISED = (
 )
 
 
+@fmi.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
 class PlanetaryGearbox(Fmi2Slave):
     author = "planetfmu"
     description = "Planetary gear set vibration: Lin & Parker model, square-wave mesh stiffness, exact integration"

@@ -23,6 +23,7 @@ NOT_INITIALISED = (
 )
 
 
+@fmi.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
 class RingSensor(Fmi2Slave):
     author = "planetfmu"
     description = "Ring-mounted transducer: distance-based modulation of each planet's vibration (Graja et al.)"

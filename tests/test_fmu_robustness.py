@@ -482,6 +482,58 @@ def test_instantiate_free_cycles_do_not_grow_memory(fmus):
     assert growth < 20e6, f"RSS grew by {growth / 1e6:.1f} MB over 100 cycles"
 
 
+FAILED_INITS = """
+import gc, sys
+from planetfmu.errors import FmuError
+from planetfmu.masters.fmu_instance import FmuInstance
+
+def rss():
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmRSS:"))
+
+def failed_init(parameters):
+    instance = FmuInstance(sys.argv[1], "bad", unzipped=sys.argv[2])
+    try:
+        instance.call(instance.fmu.setupExperiment, None, 0.0)
+        instance.call(instance.fmu.enterInitializationMode)
+        instance.set(parameters)
+        instance.call(instance.fmu.exitInitializationMode)
+    except FmuError as error:
+        assert "status 4" in str(error), error
+    else:
+        raise AssertionError("initialisation did not fail")
+    finally:
+        instance.close()
+
+for _ in range(20):
+    failed_init({sys.argv[3]: float(sys.argv[4])})
+gc.collect()
+before = rss()
+for _ in range(150):
+    failed_init({sys.argv[3]: float(sys.argv[4])})
+gc.collect()
+print(f"MEMCHECK failed-init growth {(rss() - before) / 1e6:.1f} MB")
+"""
+
+
+@pytest.mark.parametrize("kind, parameter, value", [("gearbox", "sun_mass", -1.0), ("sensor", "hann_beta", 2.0)])
+def test_many_failed_initialisations_leave_the_host_running(fmus, kind, parameter, value):
+    # pythonfmu 0.7 releases a slave whose hook raised twice (once at the
+    # error, once at fmi2FreeInstance); unguarded, a few dozen failed
+    # initialisations crash the process in the garbage collector.  In a child
+    # process, so that a crash fails this test and not the session.
+    import subprocess
+    import sys
+
+    path, unzipped = fmus[kind]
+    run = subprocess.run([sys.executable, "-c", FAILED_INITS, str(path), str(unzipped), parameter, str(value)],
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert run.returncode == 0, run.stderr[-2000:]
+    growth = float(re.search(r"growth (-?[\d.]+) MB", run.stdout).group(1))
+    print(run.stdout.strip())
+    assert growth < 10.0  # MB over 150 failed initialisations (as many as 150 good ones)
+
+
 def test_sixty_second_run_keeps_constant_memory_and_its_vibration(fmus):
     # 60 s simulated at a 1 ms step with point values, at a tenth of the
     # paper's speed (mesh frequency 100 Hz, 10 samples per mesh cycle, so the

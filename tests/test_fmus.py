@@ -41,7 +41,7 @@ def test_fmpy_validation_finds_nothing(fmu_dir):
         assert validate_fmu(str(fmu_dir / name)) == [], name
 
 
-def test_variable_names_and_units(fmu_dir):
+def test_variable_names_units_and_bounds(fmu_dir):
     gearbox = {v.name: v for v in read_model_description(str(fmu_dir / "PlanetaryGearbox.fmu")).modelVariables}
     assert {n for n, v in gearbox.items() if v.causality == "input"} == {"input_speed", "input_torque"}
     outputs = {n for n, v in gearbox.items() if v.causality == "output"}
@@ -52,12 +52,28 @@ def test_variable_names_and_units(fmu_dir):
                  "mesh_sun_planet_stiffness_max", "damping_stiffness_coefficient", "ring_torsional_stiffness"):
         assert gearbox[name].causality == "parameter", name
     assert gearbox["sun_teeth"].type == "Integer" and gearbox["planets"].variability == "constant"
-    assert all("[" in v.description for v in gearbox.values())  # every description carries its unit
+    # Units and bounds as a reader of modelDescription.xml sees them (the full
+    # table is tests/test_fmi_declarations.py).
+    units = {name: v.unit for name, v in gearbox.items() if v.type == "Real"}
+    assert None not in units.values()
+    assert units["input_speed"] == "rad/s" and units["input_torque"] == "N.m" and units["sun_mass"] == "kg"
+    assert units["mesh_ring_planet_stiffness_min"] == "N/m" and units["mesh_frequency"] == "Hz"
+    assert units["ring_acc_y"] == "m/s2" and units["sun_mesh_force_2"] == "N" and units["carrier_angle"] == "rad"
+    assert units["damping_mass_coefficient"] == "1/s" and units["damping_stiffness_coefficient"] == "s"
+    assert units["mesh_sun_planet_contact_ratio"] == "1"
+    bounds = {name: (v.min, v.max) for name, v in gearbox.items()}
+    assert bounds["input_speed"] == ("0.0", None) and bounds["input_torque"] == (None, None)
+    assert bounds["mesh_sun_planet_contact_ratio"] == ("1.0", "2.0")
+    assert bounds["pressure_angle"] == ("0.0", repr(math.pi / 2))
+    assert bounds["sun_teeth"] == ("1", None) and bounds["carrier_mass"] == ("0.0", None)
     sensor = {v.name: v for v in read_model_description(str(fmu_dir / "RingSensor.fmu")).modelVariables}
     assert {n for n, v in sensor.items() if v.causality == "input"} == {"carrier_angle", "v_1", "v_2", "v_3", "v_4"}
     assert {n for n, v in sensor.items() if v.causality == "output"} == {"signal", "mf_1", "mf_2", "mf_3", "mf_4"}
     for name in ("ring_radius", "carrier_radius", "sensor_angle", "window", "hann_alpha", "hann_beta"):
         assert sensor[name].causality == "parameter", name
+    assert (sensor["window"].min, sensor["window"].max) == ("0", "1")
+    assert (sensor["hann_beta"].min, sensor["hann_beta"].max, sensor["hann_beta"].unit) == ("0.0", "1.0", "1")
+    assert sensor["signal"].unit == "m/s2" and sensor["mf_3"].unit == "1/m" and sensor["ring_radius"].unit == "m"
 
 
 def test_start_values_come_from_the_config(tmp_path):
@@ -245,22 +261,37 @@ def test_fmus_declare_state_capabilities(fmu_dir):
 
 
 def test_state_saved_after_a_refused_step_restores(fmu_dir):
+    # A state saved after a refused step (its input variable still holds the
+    # refused speed) restores, and the run from it equals an undisturbed one.
     from planetfmu.errors import FmuError
     from planetfmu.masters.fmu_instance import FmuInstance
 
+    h = 2e-5
     instance = FmuInstance(fmu_dir / "PlanetaryGearbox.fmu", "refused")
+    reference = FmuInstance(fmu_dir / "PlanetaryGearbox.fmu", "reference")
     try:
-        instance.fmu.setupExperiment(startTime=0.0)
-        instance.fmu.enterInitializationMode()
-        instance.fmu.exitInitializationMode()
-        instance.fmu.doStep(0.0, 2e-5)
+        for fmu in (instance, reference):
+            fmu.call(fmu.fmu.setupExperiment, None, 0.0)
+            fmu.call(fmu.fmu.enterInitializationMode)
+            fmu.call(fmu.fmu.exitInitializationMode)
+            fmu.call(fmu.fmu.doStep, 0.0, h)
+        outputs = instance.refs(["ring_acc_y", "carrier_angle", "v_2", "ring_mesh_force_4", "mesh_frequency"])
         instance.set({"input_speed": 20000.0})  # past the stability limit
-        with pytest.raises(FmuError):
-            instance.call(instance.fmu.doStep, 2e-5, 2e-5)
+        with pytest.raises(FmuError, match="status 2"):
+            instance.call(instance.fmu.doStep, h, h)
         saved = instance.fmu.getFMUstate()
-        instance.fmu.setFMUstate(saved)  # the engine's own inputs rebuild it
+        instance.call(instance.fmu.setFMUstate, saved)  # the engine's own inputs rebuild it
+        with pytest.raises(FmuError, match="status 2.*input_speed 20000"):
+            instance.call(instance.fmu.doStep, h, h)  # the restored input variable still holds 20000
         instance.set({"input_speed": 228.7})
-        instance.call(instance.fmu.doStep, 2e-5, 2e-5)
-        assert math.isfinite(instance.fmu.getReal(instance.refs(["ring_acc_y"]))[0])
+        reference.set({"input_speed": 228.7})
+        rows, expected = [], []
+        for k in range(1, 41):
+            instance.call(instance.fmu.doStep, k * h, h)
+            reference.call(reference.fmu.doStep, k * h, h)
+            rows.append(instance.fmu.getReal(outputs))
+            expected.append(reference.fmu.getReal(outputs))
+        assert rows == expected  # bit for bit
     finally:
         instance.close()
+        reference.close()

@@ -6,11 +6,20 @@ physics modules of planetfmu under a unique package name
 and scipy, and two FMUs (or two builds) loaded in one process never share or
 shadow each other's modules.  The digest covers the sources, the build-time
 gear set and the pythonfmu version: an FMU is rebuilt only when one changed.
+
+pythonfmu 0.7 writes no units, bounds, default experiment or initial
+unknowns, so the build completes modelDescription.xml afterwards from
+:func:`planetfmu.fmi.variables.declarations`: it adds ``<UnitDefinitions>``,
+``unit``/``min``/``max`` (and ``displayUnit``) attributes, exact start values
+(pythonfmu rounds them to 16 digits), ``<DefaultExperiment>`` and
+``<InitialUnknowns>``, and rewrites the archive with only that file replaced.
+The native binary never reads the file, so this is safe.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import importlib.util
 import re
 import shutil
@@ -18,10 +27,11 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
-from ..config import GearSet
+from ..config import GearSet, gearset_from_dict
 from ..errors import InputError
-from .variables import CONFIG_FILE, config_json
+from .variables import CONFIG_FILE, DISPLAY_UNITS, UNITS, FmuDeclarations, config_json, declarations
 
 __all__ = ["FMU_SCRIPTS", "build_fmus", "build_fmu", "BuiltFmus", "DEFAULT_FMU_DIR"]
 
@@ -114,14 +124,99 @@ def _build_one(name: str, script_path: Path, gearset_json: str, out_dir: Path, f
         config = staging / CONFIG_FILE
         config.write_text(gearset_json, encoding="utf-8")
         out_dir.mkdir(parents=True, exist_ok=True)
-        FmuBuilder.build_FMU(
-            script_path,
-            dest=target,
-            project_files=[library, config],
-            canGetAndSetFMUstate=True,
-            canSerializeFMUstate=True,
-        )
+        declared = declarations(name, gearset_from_dict(json.loads(gearset_json)))
+        capabilities = declared.capabilities if declared else dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        built = staging / f"{name}.fmu"
+        FmuBuilder.build_FMU(script_path, dest=built, project_files=[library, config], **capabilities)
+        if declared is not None:
+            _complete_description(built, declared)
+        shutil.move(str(built), str(target))  # only a complete FMU reaches out_dir
     return target, True
+
+
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+# Children of <fmiModelDescription> in the order of the FMI 2.0 schema.
+_ORDER = ("CoSimulation", "UnitDefinitions", "TypeDefinitions", "LogCategories", "DefaultExperiment",
+          "VendorAnnotations", "ModelVariables", "ModelStructure")
+
+
+def _number(value) -> str:
+    """A number as XML text that reads back to the same double (ints stay ints)."""
+    return str(value) if isinstance(value, int) else repr(float(value))
+
+
+def _complete_description(fmu: Path, declared: FmuDeclarations) -> None:
+    """Add units, bounds, exact starts, the default experiment and initial unknowns to ``fmu``'s modelDescription.xml.
+
+    Raises
+    ------
+    InputError
+        If the built variables are not the declared ones (the slave
+        registered other variables than :mod:`.variables` lists).
+    """
+    with zipfile.ZipFile(fmu) as archive:
+        entries = [(info, archive.read(info.filename)) for info in archive.infolist()]
+    root = ET.fromstring(next(data for info, data in entries if info.filename == "modelDescription.xml"))
+    specs = {spec.name: spec for spec in declared.variables}
+    variables = root.find("ModelVariables")
+    built = [element.get("name") for element in variables]
+    if built != [spec.name for spec in declared.variables]:
+        raise InputError(f"{fmu.name}: the slave registers {built}, the declarations list {list(specs)}")
+    used_units = []
+    for element in variables:
+        spec = specs[element.get("name")]
+        typed = element.find(spec.type)
+        if spec.unit is not None:
+            typed.set("unit", spec.unit)
+            used_units.append(spec.unit)
+        if spec.display_unit is not None:
+            typed.set("displayUnit", spec.display_unit)
+        for key in ("min", "max"):
+            if getattr(spec, key) is not None:
+                typed.set(key, _number(getattr(spec, key)))
+        if typed.get("start") is not None and spec.type == "Real":
+            typed.set("start", _number(spec.start))
+    units = ET.Element("UnitDefinitions")
+    for unit in sorted(set(used_units), key=list(UNITS).index):
+        unit_element = ET.SubElement(units, "Unit", name=unit)
+        ET.SubElement(unit_element, "BaseUnit", {key: str(UNITS[unit][key]) for key in _BASE_UNITS if key in UNITS[unit]})
+        for display, (base, factor) in DISPLAY_UNITS.items():
+            if base == unit:
+                ET.SubElement(unit_element, "DisplayUnit", name=display, factor=_number(factor))
+    experiment = ET.Element("DefaultExperiment", {key: _number(value) for key, value in declared.default_experiment.items()})
+    for old in root.findall("UnitDefinitions") + root.findall("DefaultExperiment"):
+        root.remove(old)
+    _insert(root, units)
+    _insert(root, experiment)
+    # Calculated outputs are initial unknowns (FMI 2.0, 2.2.8): list them, in index order.
+    structure = root.find("ModelStructure")
+    for old in structure.findall("InitialUnknowns"):
+        structure.remove(old)
+    unknowns = ET.SubElement(structure, "InitialUnknowns")
+    for index, element in enumerate(variables, start=1):
+        spec = specs[element.get("name")]
+        if spec.causality == "output" and spec.initial in ("approx", "calculated"):
+            ET.SubElement(unknowns, "Unknown", index=str(index))
+    if not len(unknowns):
+        structure.remove(unknowns)
+    ET.indent(root)
+    text = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    rewritten = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(rewritten, "w") as archive:
+        for info, data in entries:
+            archive.writestr(info, text if info.filename == "modelDescription.xml" else data)
+    rewritten.replace(fmu)
+
+
+def _insert(root: ET.Element, element: ET.Element) -> None:
+    """Insert ``element`` among ``root``'s children at its place in the FMI schema's order."""
+    rank = _ORDER.index(element.tag)
+    position = len(root)
+    for i, child in enumerate(root):
+        if child.tag in _ORDER and _ORDER.index(child.tag) > rank:
+            position = i
+            break
+    root.insert(position, element)
 
 
 def build_fmus(gearset: GearSet | None = None, out_dir: str | Path = DEFAULT_FMU_DIR, *, force: bool = False) -> BuiltFmus:

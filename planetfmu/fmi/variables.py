@@ -11,18 +11,29 @@ All are SI (angles in rad); ``[operation]`` gives the start values of the
 inputs ``input_speed`` (rad/s) and ``input_torque`` (N*m); ``[sensor]``
 belongs to the RingSensor FMU.  The number of planets is fixed when an FMU is
 built (it sets the variable list).
+
+Each variable carries what modelDescription.xml declares about it: its unit
+(every Real has one, ``"1"`` for a dimensionless quantity; :data:`UNITS` gives
+their SI base units), and ``min``/``max`` wherever the gear set's validation
+has a rule.  FMI bounds are inclusive, so a rule "> 0" is declared as
+``min = 0`` with ``min_exclusive`` noting that 0 itself is refused.  pythonfmu
+cannot write units, bounds or these capabilities; :mod:`.build` adds them to
+the built FMU from this data (:func:`declarations`).  docs/fmu.md lists them.
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..config import Body, Damping, GearSet, Geometry, Mesh, Problem, Sensor, gearset_from_dict, gearset_to_dict
-from ..dynamics.engine import output_names
+from ..dynamics.channels import output_names
+from ..dynamics.kinematics import kinematics
 from ..errors import ConfigError
 
 __all__ = [
@@ -36,6 +47,12 @@ __all__ = [
     "register",
     "GEARBOX_OUTPUTS",
     "WINDOW_CODES",
+    "UNITS",
+    "DISPLAY_UNITS",
+    "FmuDeclarations",
+    "declarations",
+    "default_experiment",
+    "survive_hook_errors",
 ]
 
 CONFIG_FILE = "planetfmu_config.json"  # in the FMU's resources: the build-time config
@@ -44,7 +61,7 @@ WINDOW_CODES = {"distance": 0, "hann": 1}
 
 @dataclass(frozen=True)
 class VariableSpec:
-    """One FMI scalar variable.
+    """One FMI scalar variable and what modelDescription.xml declares about it.
 
     Attributes
     ----------
@@ -53,10 +70,21 @@ class VariableSpec:
     causality : {"parameter", "input", "output", "local"}
     variability : {"constant", "fixed", "tunable", "discrete", "continuous"}
     start : float, int or bool
+        The start value; for an output with ``initial="calculated"`` only the
+        value before initialisation (not declared: initialisation computes it).
     description : str
-        With the unit in brackets.
     initial : str or None
-        FMI ``initial`` attribute ("exact") where one is needed.
+        FMI ``initial`` attribute ("exact", "calculated") where one is needed.
+    unit : str or None
+        Unit of a Real (a key of :data:`UNITS`); None for Integer and Boolean,
+        which FMI 2.0 gives no unit.
+    min, max : float, int or None
+        Inclusive FMI bounds, where the model has a rule.
+    min_exclusive, max_exclusive : bool
+        The rule excludes the bound itself (e.g. a mass > 0 is declared
+        ``min = 0``, which FMI cannot say more precisely).
+    display_unit : str or None
+        Unit a tool should show (a key of :data:`DISPLAY_UNITS`), e.g. deg.
     """
 
     name: str
@@ -66,52 +94,100 @@ class VariableSpec:
     start: Any
     description: str
     initial: str | None = None
+    unit: str | None = None
+    min: Any = None
+    max: Any = None
+    min_exclusive: bool = False
+    max_exclusive: bool = False
+    display_unit: str | None = None
+
+    def rule(self) -> str:
+        """The bounds as a readable rule, e.g. ">= 1 and < 2", or "" without bounds."""
+        parts = []
+        if self.min is not None:
+            parts.append(f"{'>' if self.min_exclusive else '>='} {self.min:g}")
+        if self.max is not None:
+            parts.append(f"{'<' if self.max_exclusive else '<='} {self.max:g}")
+        return " and ".join(parts)
 
 
+# SI base-unit exponents of every unit the FMUs use (FMI 2.0 <BaseUnit>: kg, m,
+# s, A, K, mol, cd, rad); "1" is a dimensionless quantity.  rad is kept as a
+# base unit, as FMI recommends, so that rad/s and Hz (or 1/s) stay apart.
+UNITS: dict[str, dict[str, int]] = {
+    "1": {},
+    "kg": {"kg": 1},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "Hz": {"s": -1},
+    "1/m": {"m": -1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "m/s2": {"m": 1, "s": -2},
+}
+# Display units (value in the unit = factor * value in SI): the TOML schema's.
+DISPLAY_UNITS: dict[str, tuple[str, float]] = {
+    "deg": ("rad", 180 / math.pi),
+    "rpm": ("rad/s", 60 / (2 * math.pi)),
+}
+
+# field: (unit, text, bounds); bounds as keyword arguments of VariableSpec,
+# the rules of planetfmu.config's validation.
+_POSITIVE = dict(min=0.0, min_exclusive=True)
+_NONNEGATIVE = dict(min=0.0)
 _BODY_FIELDS = {
-    "mass": ("kg", "mass"),
-    "equivalent_mass": ("kg", "I/r^2 in u = r*theta coordinates"),
-    "bearing_stiffness": ("N/m", "radial bearing stiffness"),
-    "torsional_stiffness": ("N/m", "torsional support stiffness on u = r*theta"),
+    "mass": ("kg", "mass", _POSITIVE),
+    "equivalent_mass": ("kg", "I/r^2 in u = r*theta coordinates", _POSITIVE),
+    "bearing_stiffness": ("N/m", "radial bearing stiffness", _NONNEGATIVE),
+    "torsional_stiffness": ("N/m", "torsional support stiffness on u = r*theta", _NONNEGATIVE),
 }
 _MESH_FIELDS = {
-    "stiffness_max": ("N/m", "mesh stiffness with two tooth pairs in contact"),
-    "stiffness_min": ("N/m", "mesh stiffness with one tooth pair in contact"),
-    "contact_ratio": ("-", "transverse contact ratio"),
+    "stiffness_max": ("N/m", "mesh stiffness with two tooth pairs in contact", _POSITIVE),
+    "stiffness_min": ("N/m", "mesh stiffness with one tooth pair in contact (<= stiffness_max)", _POSITIVE),
+    "contact_ratio": ("1", "transverse contact ratio", dict(min=1.0, max=2.0, max_exclusive=True)),
 }
 _DAMPING_FIELDS = {
-    "mass_coefficient": ("1/s", "Rayleigh coefficient a of C = a*M + b*K_mean"),
-    "stiffness_coefficient": ("s", "Rayleigh coefficient b of C = a*M + b*K_mean"),
+    "mass_coefficient": ("1/s", "Rayleigh coefficient a of C = a*M + b*K_mean", _NONNEGATIVE),
+    "stiffness_coefficient": ("s", "Rayleigh coefficient b of C = a*M + b*K_mean", _NONNEGATIVE),
 }
 
 
-def _real(name, start, unit, text, causality="parameter", variability="fixed", initial=None) -> VariableSpec:
-    return VariableSpec(name, "Real", causality, variability, float(start), f"{text} [{unit}]", initial)
+def _real(name, start, unit, text, causality="parameter", variability="fixed", initial=None, **bounds) -> VariableSpec:
+    return VariableSpec(name, "Real", causality, variability, float(start), text, initial, unit=unit, **bounds)
+
+
+def _integer(name, start, text, causality="parameter", variability="fixed", initial=None, **bounds) -> VariableSpec:
+    return VariableSpec(name, "Integer", causality, variability, int(start), text, initial, **bounds)
 
 
 def _gearbox_parameters(gearset: GearSet) -> list[VariableSpec]:
     g = gearset.geometry
     specs = [
-        VariableSpec("planets", "Integer", "local", "constant", g.planets, "number of planets, fixed at build [-]"),
-        VariableSpec("sun_teeth", "Integer", "parameter", "fixed", g.sun_teeth, "sun tooth count Zs [-]"),
-        VariableSpec("planet_teeth", "Integer", "parameter", "fixed", g.planet_teeth, "planet tooth count Zp [-]"),
-        VariableSpec("ring_teeth", "Integer", "parameter", "fixed", g.ring_teeth, "ring tooth count Zr [-]"),
-        _real("module", g.module, "m", "module"),
-        _real("pressure_angle", g.pressure_angle, "rad", "pressure angle"),
+        _integer("planets", g.planets, "number of planets, fixed at build", "local", "constant", min=1),
+        _integer("sun_teeth", g.sun_teeth, "sun tooth count Zs", min=1),
+        _integer("planet_teeth", g.planet_teeth, "planet tooth count Zp", min=1),
+        _integer("ring_teeth", g.ring_teeth, "ring tooth count Zr = Zs + 2*Zp", min=1),
+        _real("module", g.module, "m", "module", **_POSITIVE),
+        _real("pressure_angle", g.pressure_angle, "rad", "pressure angle", min=0.0, max=math.pi / 2,
+              min_exclusive=True, max_exclusive=True, display_unit="deg"),
     ]
     for body in ("sun", "planet", "ring", "carrier"):
         spec: Body = getattr(gearset, body)
-        for field, (unit, text) in _BODY_FIELDS.items():
+        for field, (unit, text, bounds) in _BODY_FIELDS.items():
             value = gearset.equivalent_mass(body) if field == "equivalent_mass" else getattr(spec, field)
             where = "carrier-planet bearing stiffness" if (body, field) == ("planet", "bearing_stiffness") else text
-            specs.append(_real(f"{body}_{field}", value, unit, f"{body}: {where}"))
+            specs.append(_real(f"{body}_{field}", value, unit, f"{body}: {where}", **bounds))
     for mesh in ("sun_planet", "ring_planet"):
         spec: Mesh = getattr(gearset, mesh)
-        for field, (unit, text) in _MESH_FIELDS.items():
+        for field, (unit, text, bounds) in _MESH_FIELDS.items():
             value = gearset.contact_ratio(mesh) if field == "contact_ratio" else getattr(spec, field)
-            specs.append(_real(f"mesh_{mesh}_{field}", value, unit, f"{mesh.replace('_', '-')} {text}"))
-    for field, (unit, text) in _DAMPING_FIELDS.items():
-        specs.append(_real(f"damping_{field}", getattr(gearset.damping, field), unit, text))
+            specs.append(_real(f"mesh_{mesh}_{field}", value, unit, f"{mesh.replace('_', '-')} {text}", **bounds))
+    for field, (unit, text, bounds) in _DAMPING_FIELDS.items():
+        specs.append(_real(f"damping_{field}", getattr(gearset.damping, field), unit, text, **bounds))
     return specs
 
 
@@ -119,7 +195,11 @@ GEARBOX_OUTPUTS = ("carrier_angle", "carrier_speed", "mesh_frequency")
 
 
 def gearbox_variables(gearset: GearSet) -> list[VariableSpec]:
-    """Variables of the PlanetaryGearbox FMU, start values from ``gearset``."""
+    """Variables of the PlanetaryGearbox FMU, start values from ``gearset``.
+
+    Outputs are ``initial="calculated"``: fmi2ExitInitializationMode computes
+    them from the parameters and inputs, so they declare no start value.
+    """
     op = gearset.operation
     specs = _gearbox_parameters(gearset)
     specs.append(
@@ -129,69 +209,125 @@ def gearbox_variables(gearset: GearSet) -> list[VariableSpec]:
             "parameter",
             "fixed",
             False,
-            "acquire outputs like a DAQ (anti-aliased, delayed by acquisition_delay_steps) instead of point values [-]",
+            "acquire outputs like a DAQ (anti-aliased, delayed by acquisition_delay_steps) instead of point values",
         )
     )
     specs.append(
-        VariableSpec(
-            "acquisition_delay_steps",
-            "Integer",
-            "output",
-            "discrete",
-            0,
-            "communication steps by which the outputs lag with antialias on, else 0 [-]",
-            "exact",
+        _integer(
+            "acquisition_delay_steps", 0, "communication steps by which the outputs lag with antialias on, else 0",
+            "output", "discrete", "calculated", min=0,
         )
     )
     specs += [
-        _real("input_speed", op.input_speed, "rad/s", "sun (input) speed", "input", "continuous"),
-        _real("input_torque", op.input_torque, "N*m", "torque on the sun, balanced by the carrier", "input", "continuous"),
+        _real("input_speed", op.input_speed, "rad/s", "sun (input) speed, held over each step", "input", "continuous",
+              display_unit="rpm", **_NONNEGATIVE),
+        _real("input_torque", op.input_torque, "N.m", "torque on the sun, balanced by the carrier, held over each step",
+              "input", "continuous"),
     ]
     n = gearset.geometry.planets
     texts = {
-        "carrier_angle": ("rad", "carrier angle in the fixed frame, unwrapped"),
-        "carrier_speed": ("rad/s", "carrier speed"),
-        "mesh_frequency": ("Hz", "gear mesh frequency"),
-        "ring_acc_x": ("m/s2", "ring acceleration along x, carrier frame"),
-        "ring_acc_y": ("m/s2", "ring acceleration along y, carrier frame"),
+        "carrier_angle": ("rad", "carrier angle in the fixed frame, unwrapped, 0 at the start time", {}),
+        "carrier_speed": ("rad/s", "carrier speed", _NONNEGATIVE),
+        "mesh_frequency": ("Hz", "gear mesh frequency", _NONNEGATIVE),
+        "ring_acc_x": ("m/s2", "ring acceleration along x, carrier frame", {}),
+        "ring_acc_y": ("m/s2", "ring acceleration along y, carrier frame", {}),
     }
     for i in range(1, n + 1):
-        texts[f"v_{i}"] = ("m/s2", f"planet {i} contribution: dynamic ring-mesh force / ring mass")
-        texts[f"sun_mesh_force_{i}"] = ("N", f"sun-planet {i} mesh force")
-        texts[f"ring_mesh_force_{i}"] = ("N", f"ring-planet {i} mesh force")
+        texts[f"v_{i}"] = ("m/s2", f"planet {i} contribution: dynamic ring-mesh force / ring mass", {})
+        texts[f"sun_mesh_force_{i}"] = ("N", f"sun-planet {i} mesh force", {})
+        texts[f"ring_mesh_force_{i}"] = ("N", f"ring-planet {i} mesh force", {})
     for name in GEARBOX_OUTPUTS + tuple(output_names(n)):
-        unit, text = texts[name]
-        specs.append(_real(name, 0.0, unit, text, "output", "continuous", "exact"))
+        unit, text, bounds = texts[name]
+        specs.append(_real(name, 0.0, unit, text, "output", "continuous", "calculated", **bounds))
     return specs
 
 
 def sensor_variables(gearset: GearSet) -> list[VariableSpec]:
-    """Variables of the RingSensor FMU, start values from ``gearset``."""
+    """Variables of the RingSensor FMU, start values from ``gearset``.
+
+    Outputs are ``initial="calculated"`` (computed from the inputs at
+    fmi2ExitInitializationMode), so they declare no start value.
+    """
     s = gearset.sensor
     n = gearset.geometry.planets
     specs = [
-        VariableSpec("planets", "Integer", "local", "constant", n, "number of planets, fixed at build [-]"),
-        _real("ring_radius", s.ring_radius, "m", "R_r of the paper's eq. (1)-(3)"),
-        _real("carrier_radius", s.carrier_radius, "m", "R_c of the paper's eq. (1)-(3)"),
-        _real("sensor_angle", s.angle, "rad", "transducer position in the fixed frame (the paper: pi/2)"),
-        VariableSpec(
-            "window", "Integer", "parameter", "fixed", WINDOW_CODES[s.window],
-            "modulation window: 0 distance (the paper's eq. 2), 1 hann (its Fig. 6) [-]",
-        ),
-        _real("hann_alpha", s.hann_alpha, "-", "hann window value at closest approach"),
-        _real("hann_beta", s.hann_beta, "-", "hann window depth: alpha*(1 - beta) at the farthest position"),
+        _integer("planets", n, "number of planets, fixed at build", "local", "constant", min=1),
+        _real("ring_radius", s.ring_radius, "m", "R_r of the paper's eq. (1)-(3), > carrier_radius", **_POSITIVE),
+        _real("carrier_radius", s.carrier_radius, "m", "R_c of the paper's eq. (1)-(3)", **_POSITIVE),
+        _real("sensor_angle", s.angle, "rad", "transducer position in the fixed frame (the paper: pi/2)",
+              display_unit="deg"),
+        _integer("window", WINDOW_CODES[s.window], "modulation window: 0 distance (the paper's eq. 2), 1 hann (its Fig. 6)",
+                 min=min(WINDOW_CODES.values()), max=max(WINDOW_CODES.values())),
+        _real("hann_alpha", s.hann_alpha, "1", "hann window value at closest approach", **_NONNEGATIVE),
+        _real("hann_beta", s.hann_beta, "1", "hann window depth: alpha*(1 - beta) at the farthest position",
+              min=0.0, max=1.0),
         _real("carrier_angle", 0.0, "rad", "carrier angle in the fixed frame", "input", "continuous"),
     ]
     specs += [
         _real(f"v_{i}", 0.0, "m/s2", f"carrier-frame vibration V_{i} modulated by planet {i}'s window", "input", "continuous")
         for i in range(1, n + 1)
     ]
-    specs.append(_real("signal", 0.0, "m/s2", "transducer acceleration, eq. (3) scaled by (R_r - R_c)", "output", "continuous", "exact"))
+    specs.append(_real("signal", 0.0, "m/s2", "transducer acceleration, eq. (3) scaled by (R_r - R_c)", "output",
+                       "continuous", "calculated"))
     specs += [
-        _real(f"mf_{i}", 0.0, "1/m", f"modulation function of planet {i}", "output", "continuous", "exact")
+        _real(f"mf_{i}", 0.0, "1/m", f"modulation function of planet {i}", "output", "continuous", "calculated")
         for i in range(1, n + 1)
     ]
     return specs
+
+
+@dataclass(frozen=True)
+class FmuDeclarations:
+    """Everything modelDescription.xml declares for one FMU, beyond what pythonfmu writes.
+
+    Attributes
+    ----------
+    variables : list of VariableSpec
+    capabilities : dict
+        CoSimulation flags (name -> bool).
+    default_experiment : dict
+        ``startTime``, ``stopTime`` (may be absent), ``stepSize`` (s).
+    """
+
+    variables: list
+    capabilities: dict
+    default_experiment: dict
+
+
+# Capabilities that hold for every parameter value: the gearbox with antialias
+# refuses a changed step size (its filter is designed for the first), so it
+# cannot declare variable communication steps; the sensor is stateless.
+_CAPABILITIES = {
+    "PlanetaryGearbox": dict(
+        canHandleVariableCommunicationStepSize=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True
+    ),
+    "RingSensor": dict(
+        canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True, canSerializeFMUstate=True
+    ),
+}
+_VARIABLES = {"PlanetaryGearbox": gearbox_variables, "RingSensor": sensor_variables}
+PAPER_REVOLUTIONS = 16  # carrier revolutions of the paper's run
+PAPER_STEP = 2e-5  # s: the paper's 50 kHz sampling
+
+
+def default_experiment(gearset: GearSet) -> dict:
+    """The paper's run for ``gearset``: 16 carrier revolutions at 50 kHz from t = 0 (s).
+
+    1.488 s for Table 1.  With a zero input speed the carrier never turns and
+    no stop time is given.
+    """
+    experiment = {"startTime": 0.0, "stepSize": PAPER_STEP}
+    f_carrier = kinematics(gearset).carrier_frequency_hz
+    if f_carrier > 0:
+        experiment["stopTime"] = PAPER_REVOLUTIONS / f_carrier
+    return experiment
+
+
+def declarations(name: str, gearset: GearSet) -> FmuDeclarations | None:
+    """What the FMU ``name`` ("PlanetaryGearbox" or "RingSensor") declares for ``gearset``; None for another name."""
+    if name not in _VARIABLES:
+        return None
+    return FmuDeclarations(_VARIABLES[name](gearset), dict(_CAPABILITIES[name]), default_experiment(gearset))
 
 
 def fmu_name(field: str | None) -> str | None:
@@ -291,6 +427,9 @@ def register(slave, specs: list[VariableSpec], pythonfmu) -> None:
     """Set each variable's start value on ``slave`` and register it with pythonfmu.
 
     ``pythonfmu`` is the imported pythonfmu package of the calling slave.
+    Calculated outputs hold their placeholder start until initialisation
+    computes them.  Units and bounds are not pythonfmu's business: the build
+    adds them to modelDescription.xml (:func:`declarations`).
     """
     kinds = {"Real": pythonfmu.Real, "Integer": pythonfmu.Integer, "Boolean": pythonfmu.Boolean}
     for spec in specs:
@@ -309,3 +448,49 @@ def parameter_values(slave, specs: list[VariableSpec]) -> dict[str, Any]:
     """Current values of the parameters of ``specs`` on ``slave``."""
     return {spec.name: getattr(slave, spec.name) for spec in specs if spec.causality == "parameter"}
 
+
+
+# ----- pythonfmu 0.7 workaround ---------------------------------------------------
+
+# The Python methods pythonfmu's C++ wrapper calls on a slave.  When one raises,
+# the wrapper (PySlaveInstance::handle_py_exception) releases its references to
+# the slave, its class and its log queue, and fmi2FreeInstance releases them a
+# second time (~PySlaveInstance): one release too many.  Unguarded, a few dozen
+# failed initialisations in one process free the slave class while it is in
+# use, and the host crashes in the garbage collector.
+PYTHONFMU_HOOKS = (
+    "setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step", "terminate",
+    "get_real", "get_integer", "get_boolean", "get_string", "set_real", "set_integer", "set_boolean", "set_string",
+    "_get_fmu_state", "_set_fmu_state",
+)
+
+
+def survive_hook_errors(cls):
+    """Class decorator for a pythonfmu slave: an exception in a hook no longer corrupts the host.
+
+    Before an exception leaves a hook, the reference counts of the slave, its
+    class and its log queue are raised by one (``Py_IncRef``, no owner), which
+    the wrapper's extra release at fmi2FreeInstance takes back: the objects
+    are then freed exactly when they would have been without the error.  The
+    exception still reaches the host as fmi2Fatal, with the logged message.
+    Only the hooks the wrapper calls after instantiation are guarded
+    (:data:`PYTHONFMU_HOOKS`).
+    """
+    for name in PYTHONFMU_HOOKS:
+        setattr(cls, name, _balanced_on_error(getattr(cls, name)))
+    return cls
+
+
+def _balanced_on_error(method):
+    @functools.wraps(method)
+    def hook(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except BaseException:
+            import ctypes
+
+            for obj in (type(self), self, self.log_queue):
+                ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+            raise
+
+    return hook
