@@ -315,3 +315,36 @@ def test_declarations_follow_the_planet_count(tmp_path):
     sensor = read_model_description(str(built.sensor))
     assert [u.variable.name for u in sensor.initialUnknowns] == ["signal", "mf_1", "mf_2", "mf_3"]
     assert np.isclose(float(md.defaultExperiment.stopTime), 16 / kinematics(three).carrier_frequency_hz)
+
+
+def _documented_rows(section: str) -> dict[str, tuple[str, str, str, str]]:
+    """Rows of docs/fmu.md's variable table under ``section``: name -> (type, causality, unit, bounds)."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "fmu.md").read_text(encoding="utf-8")
+    body = text.split(f"## {section}\n", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    expand = {"<body>": ("sun", "planet", "ring", "carrier"), "<mesh>": ("sun_planet", "ring_planet")}
+    for line in body.splitlines():
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        if len(cells) != 7 or not cells[0].startswith("`"):
+            continue
+        for pattern in (name.strip().strip("`") for name in cells[0].split(",")):
+            names = [pattern]
+            for key, values in expand.items():
+                if key in pattern:
+                    names = [name.replace(key, value) for name in names for value in values]
+            for name in names:
+                rows[name[:-2] + "_1" if name.endswith("_i") else name] = tuple(cells[1:5])
+    return rows
+
+
+@pytest.mark.parametrize("section, fmu", [("PlanetaryGearbox", "PlanetaryGearbox"), ("RingSensor", "RingSensor")])
+def test_the_documented_variables_are_the_declared_ones(section, fmu):
+    documented = _documented_rows(section)
+    declared = {
+        spec.name: (spec.type, spec.causality, spec.unit or "-", spec.rule() or "-")
+        for spec in SPECS[fmu]
+        if spec.name[-2:] not in ("_2", "_3", "_4")
+    }
+    assert documented == declared

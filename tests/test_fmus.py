@@ -132,7 +132,7 @@ def test_cosim_matches_simulate(fmu_dir, antialias, coupling):
 def test_cosim_sidebands_against_table_3(fmu_dir):
     gs = GearSet()
     kin = kinematics(gs)
-    record = cosimulate(gs, fmu_dir=fmu_dir, revolutions=8)
+    record = cosimulate(gs, fmu_dir=fmu_dir, revolutions=4)  # resolves f_c; 4 s instead of 9
     spectrum = amplitude_spectrum(record.signal, 50e3, kin.carrier_frequency_hz)
     lines = sideband_lines(
         spectrum, mesh_frequency=kin.mesh_frequency_hz, carrier_frequency=kin.carrier_frequency_hz,
