@@ -276,3 +276,58 @@ def test_one_mean_interval_longer_than_a_block(paper_gearset):
     whole = Engine(paper_gearset).advance(2.0, mean_edges=[0.0, 2.0]).values[0]
     parts = Engine(paper_gearset).advance(2.0, mean_edges=np.linspace(0.0, 2.0, 9)).values.mean(axis=0)
     assert whole == pytest.approx(parts, rel=1e-12, abs=1e-9)
+
+
+def _replace_body(gearset, name, **fields):
+    return dataclasses.replace(gearset, **{name: dataclasses.replace(getattr(gearset, name), **fields)})
+
+
+def test_very_stiff_ring_support_is_not_a_free_translation(paper_gearset):
+    # 1e20 N/m made the old eigenvalue threshold (relative to the largest) take
+    # the 500 Hz modes for free motions.  The structural null space sees only the
+    # allowed free rotation, and the run equals the 1e15 N/m one up to the
+    # compliance the softer support adds, k_mesh/k_ring ~ 5e8/1e15 = 5e-7 of the
+    # loads (measured 4e-7; 1e16 against 1e15 gives the same): 2e-6 of the peak.
+    stiff = _replace_body(paper_gearset, "ring", torsional_stiffness=1e20)
+    engine = Engine(stiff)
+    assert engine.rigid_modes == 1
+    times = np.linspace(1e-5, 1e-3, 50)
+    values = engine.advance(times[-1], sample_times=times).values
+    reference = Engine(paper_gearset).advance(times[-1], sample_times=times).values
+    channels = slice(2, 2 + 2 * paper_gearset.geometry.planets)  # mesh forces, N
+    peak = np.abs(reference[:, channels]).max()
+    assert np.abs(values[:, channels] - reference[:, channels]).max() < 2e-6 * peak
+
+
+def test_missing_planet_bearing_is_named(paper_gearset):
+    from planetfmu.errors import ConfigError
+
+    floating = _replace_body(paper_gearset, "planet", bearing_stiffness=0.0)
+    with pytest.raises(ConfigError) as refused:
+        Engine(floating)
+    message = str(refused.value)
+    assert "planet.bearing_stiffness" in message and "the planets on their bearings" in message
+    assert "ring.torsional_stiffness" not in message  # the old diagnosis blamed the ring
+
+
+def test_free_central_members_name_the_bearings(paper_gearset):
+    from planetfmu.errors import ConfigError
+
+    free = paper_gearset
+    for name in ("sun", "ring", "carrier"):
+        free = _replace_body(free, name, bearing_stiffness=0.0)
+    with pytest.raises(ConfigError) as refused:
+        Engine(free)
+    message = str(refused.value)
+    assert "translate freely" in message
+    for name in ("sun", "ring", "carrier"):
+        assert f"{name}.bearing_stiffness" in message and f"{name} x, y" in message
+    # One free central member alone is fine: the meshes hold it.
+    assert Engine(_replace_body(paper_gearset, "sun", bearing_stiffness=0.0)).rigid_modes == 1
+
+
+def test_supported_sun_has_no_free_rotation(paper_gearset):
+    # A torsional support on the sun removes the rigid rotation: nothing is constrained.
+    held = _replace_body(paper_gearset, "sun", torsional_stiffness=1e9)
+    engine = Engine(held)
+    assert engine.rigid_modes == 0 and engine.basis.shape == (21, 21)

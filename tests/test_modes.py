@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import lin_parker_gearset
-from planetfmu.dynamics.modes import natural_modes
+from planetfmu.dynamics.modes import Mode, natural_modes
 
 # Lin & Parker 1999, J. Vib. Acoust. 121:316-321, natural frequencies (Hz) of
 # their example system (docs/model.md, 'Dynamics').
@@ -59,3 +59,34 @@ def test_speed_splits_pairs_continuously(paper_gearset):
     split = sorted(m.frequency_hz for m in fast if abs(m.frequency_hz - pair.frequency_hz) < 50)
     assert len(split) == 2 and split[1] - split[0] > 1.0
     assert sum(m.multiplicity for m in fast) == 21
+
+
+@pytest.mark.parametrize("planets, teeth", [(1, (39, 27, 93)), (2, (39, 27, 93))])
+def test_one_or_two_planets_are_labelled_coupled(paper_gearset, planets, teeth):
+    # Lin & Parker's mode types rest on the cyclic symmetry of N >= 3 planets;
+    # with one or two planets rotation and translation of the central members
+    # couple, so elastic modes are "coupled" (the rigid rotation stays rotational).
+    import dataclasses
+
+    from planetfmu.config import Geometry
+
+    geometry = Geometry(planets=planets, sun_teeth=teeth[0], planet_teeth=teeth[1], ring_teeth=teeth[2])
+    modes = natural_modes(dataclasses.replace(paper_gearset, geometry=geometry))
+    assert modes[0] == Mode(0.0, "rotational", 1)
+    assert {m.type for m in modes[1:]} == {"coupled"}
+    assert sum(m.multiplicity for m in modes) == 3 * (planets + 3)
+
+
+def test_very_stiff_ring_support_keeps_one_rigid_rotation(paper_gearset):
+    # The rigid-body count comes from the structure, not from an eigenvalue
+    # threshold relative to the 1e20 N/m support (which took 500 Hz modes for
+    # free ones and called the rigid mode translational).
+    import dataclasses
+
+    stiff = dataclasses.replace(paper_gearset, ring=dataclasses.replace(paper_gearset.ring, torsional_stiffness=1e20))
+    modes = natural_modes(stiff)
+    assert modes[0] == Mode(0.0, "rotational", 1)
+    assert modes[1].frequency_hz == pytest.approx(natural_modes(paper_gearset)[1].frequency_hz, rel=1e-3)
+    moving = natural_modes(stiff, carrier_speed=67.56)
+    assert moving[0].frequency_hz == 0.0 and moving[0].multiplicity == 1
+    assert sum(m.multiplicity for m in moving) == 21

@@ -25,9 +25,11 @@ from ..errors import ConfigError, InputError
 from .channels import ChannelLayout
 from .kinematics import carrier_speed as carrier_speed_of
 from .mesh_schedule import MeshSchedule
-from .model import CENTRAL_BODIES, RIGID_BODY_FRACTION, StructuralModel
+from .model import StructuralModel
 
 __all__ = ["ReducedModel", "SpeedDynamics"]
+
+_SAME_SUBSPACE = 1e-8  # rad: largest principal angle between two bases of the free motions
 
 
 class ReducedModel:
@@ -61,22 +63,22 @@ class ReducedModel:
 
     def _reduce(self) -> None:
         model = self.model
-        w2, modes = scipy.linalg.eigh(model.mean_stiffness, model.mass)
-        rigid = modes[:, w2 < RIGID_BODY_FRACTION * w2.max()]
+        # Free motions from the structure of K (scale-free, model.free_motions),
+        # not from an eigenvalue threshold: stiffness values span 15 decades.
+        rigid = model.free_motions()
         if rigid.shape[1]:
-            central_xy = [StructuralModel.index(b, c) for b in CENTRAL_BODIES for c in (0, 1)]
-            if np.abs(rigid[central_xy]).max() > 1e-6 * np.abs(rigid).max():
-                raise ConfigError(
-                    ["the gear set can translate freely: give the ring, sun or carrier a bearing_stiffness > 0"]
-                )
-            work = np.abs(rigid.T @ model.load_per_torque) * np.linalg.norm(rigid, axis=0)
-            if work.max() > 1e-9 * np.linalg.norm(model.load_per_torque) * np.abs(rigid).max():
-                raise ConfigError(
-                    [
-                        "the input torque drives a free rotation (nothing reacts it): give the ring a "
-                        "torsional_stiffness > 0 (only the sun and carrier may turn freely)"
-                    ]
-                )
+            problems = model.free_motion_problems(rigid)
+            if problems:
+                raise ConfigError(problems)
+            # eigh's lowest eigenvectors span the same motions up to round-off
+            # amplified by the stiffness spread (1.6e-10 rad for the paper's 1e15 N/m
+            # ring support, 1.7e-5 for 1e20).  Where they agree to 1e-8 they are
+            # kept, so results stay those of the golden records (tests/golden);
+            # otherwise the exact null space is used.
+            w2, modes = scipy.linalg.eigh(model.mean_stiffness, model.mass)
+            lowest = modes[:, : rigid.shape[1]]
+            if scipy.linalg.subspace_angles(lowest, rigid).max() < _SAME_SUBSPACE:
+                rigid = lowest
             basis = _constraint_basis(rigid.T @ model.mass)
         else:
             basis = np.eye(model.dof)

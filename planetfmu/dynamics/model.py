@@ -24,12 +24,48 @@ import numpy as np
 
 from ..config import GearSet
 
-__all__ = ["StructuralModel", "CENTRAL_BODIES", "RIGID_BODY_FRACTION"]
+__all__ = ["StructuralModel", "StiffnessTerm", "CENTRAL_BODIES", "NULL_TOLERANCE"]
 
 CENTRAL_BODIES = ("carrier", "ring", "sun")
-# Generalized eigenvalues omega^2 below this fraction of the largest are rigid-body
-# modes: roundoff puts them near eps*max (1e-16), real modes are above 1e-8*max.
-RIGID_BODY_FRACTION = 1e-12
+# Singular values below this fraction of the largest span a null space.  The
+# matrices it is applied to hold unit-scale direction vectors (entries sin, cos,
+# 1), so exact null directions give ~1e-16 and genuine constraints >= sin(alpha)
+# ~ 0.1: the threshold does not depend on any stiffness value.
+NULL_TOLERANCE = 1e-9
+# Support parameters that can remove a free motion, in the order they are
+# suggested (bearings first: a planet without a bearing floats, a torsional
+# planet support is unusual).
+_SUPPORT_PARAMETERS = (
+    "planet.bearing_stiffness",
+    "sun.bearing_stiffness",
+    "ring.bearing_stiffness",
+    "carrier.bearing_stiffness",
+    "ring.torsional_stiffness",
+    "sun.torsional_stiffness",
+    "carrier.torsional_stiffness",
+    "planet.torsional_stiffness",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class StiffnessTerm:
+    """One positive semi-definite term k * sum_i d_i d_i^T of the mean stiffness.
+
+    Attributes
+    ----------
+    parameter : str
+        The configuration parameter that sets ``stiffness`` (TOML name, e.g.
+        ``"planet.bearing_stiffness"``; ``"mesh.sun_planet"`` for a mesh at its
+        mean stiffness).
+    stiffness : float
+        k (N/m); 0 when the parameter is zero.
+    vectors : ndarray (m, n)
+        The unit-scale directions d_i (-): the term resists q iff some d_i @ q != 0.
+    """
+
+    parameter: str
+    stiffness: float
+    vectors: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,6 +98,13 @@ class StructuralModel:
         (1/m); equal for sun and ring meshes by the planets' moment balance.
     damping_mass, damping_stiffness : float
         Rayleigh coefficients a (1/s) and b (s).
+    stiffness_terms : tuple of StiffnessTerm
+        K_mean as a sum of positive semi-definite terms: the diagonal supports,
+        the carrier-planet bearings and the meshes at mean stiffness.
+    translation_vectors : ndarray (6 + 2N, n)
+        Rows measure translation (-): x and y of the central members and the
+        radial and tangential deflection of each carrier-planet bearing.  A
+        rigid rotation of the gear train about its axis moves none of them.
     """
 
     planets: int
@@ -77,6 +120,8 @@ class StructuralModel:
     static_mesh_force_per_torque: float
     damping_mass: float
     damping_stiffness: float
+    stiffness_terms: tuple = ()
+    translation_vectors: np.ndarray = None
 
     @property
     def dof(self) -> int:
@@ -117,6 +162,112 @@ class StructuralModel:
         """Rayleigh damping matrix a*M + b*K_mean (N*s/m)."""
         return self.damping_mass * self.mass + self.damping_stiffness * self.mean_stiffness
 
+    # ----- free motions -------------------------------------------------------
+    def free_motions(self, extra: tuple[str, ...] = ()) -> np.ndarray:
+        """Orthonormal basis of the motions that no stiffness term resists.
+
+        K_mean is a sum of positive semi-definite terms k*d*d^T, so K_mean @ q = 0
+        iff d @ q = 0 for every term with k > 0.  The null space of those unit-
+        scale d (by SVD) is found without comparing stiffness values, which
+        span 1e5 N/m to 1e20 N/m: an eigenvalue threshold relative to the
+        largest stiffness mistakes soft real modes for free ones.
+
+        Parameters
+        ----------
+        extra : tuple of str
+            Parameters (``StiffnessTerm.parameter``) to count as supported even
+            if zero: what would stay free if they were given a value > 0.
+
+        Returns
+        -------
+        ndarray (n, r)
+            r free motions (-), r = 0 when everything is supported.
+        """
+        rows = [t.vectors for t in self.stiffness_terms if t.stiffness > 0 or t.parameter in extra]
+        return _null_space(np.vstack(rows), self.dof)
+
+    def free_motion_problems(self, free: np.ndarray | None = None) -> list[str]:
+        """Why the gear set cannot be run because of its free motions, and what to change.
+
+        A free motion is allowed if it is a rigid rotation of the gear train
+        (moves none of :attr:`translation_vectors`) on which the input torque
+        does no work; the engine then removes it by a constraint.  A free
+        translation (a body on no bearing) or a free rotation that the input
+        torque drives cannot be run.
+
+        Parameters
+        ----------
+        free : ndarray (n, r), optional
+            :meth:`free_motions`, if already computed.
+
+        Returns
+        -------
+        list of str
+            One sentence per problem naming what moves and the parameter(s)
+            that, given a value > 0, remove the motion; empty if none.
+        """
+        free = self.free_motions() if free is None else free
+        translating, driven = self._free_defects(free)
+        if not translating.shape[1] and not driven:
+            return []
+        problems = []
+        candidates = [
+            t.parameter for t in self.stiffness_terms if t.stiffness == 0 and t.parameter in _SUPPORT_PARAMETERS
+        ]
+        candidates.sort(key=_SUPPORT_PARAMETERS.index)
+        full, partial, removes_drive = [], [], []
+        for name in candidates:
+            trans_after, driven_after = self._free_defects(self.free_motions(extra=(name,)))
+            if translating.shape[1] and not trans_after.shape[1]:
+                full.append(name)
+            elif trans_after.shape[1] < translating.shape[1]:
+                partial.append(name)
+            if driven and not driven_after:
+                removes_drive.append(name)
+        if translating.shape[1]:
+            if full:
+                remedy = f"give {_either(full)} > 0"
+            elif partial:
+                remedy = f"give several of {_either(partial, 'and')} > 0 (each removes only part of it)"
+            else:
+                remedy = "support the moving bodies"
+            problems.append(f"the gear set can translate freely ({self._describe(translating)}): {remedy}")
+        if driven:
+            remedy = f"give {_either(removes_drive)} > 0" if removes_drive else "support the gear set against rotation"
+            if "ring.torsional_stiffness" in removes_drive:
+                remedy += " (only the sun and carrier may turn freely)"
+            problems.append(f"the input torque drives a free rotation (nothing reacts it): {remedy}")
+        return problems
+
+    def _free_defects(self, free: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The free motions that translate (n, t), and whether the input torque does work on a free motion."""
+        if not free.shape[1]:
+            return free, False
+        # Right singular vectors with non-zero singular values: the free
+        # motions that move a translation coordinate (all of them O(1)).
+        _, sigma, vt = np.linalg.svd(self.translation_vectors @ free, full_matrices=False)
+        rank = int(np.count_nonzero(sigma > NULL_TOLERANCE * max(sigma.max(initial=0.0), 1.0)))
+        translating = free @ vt[:rank].T
+        load = self.load_per_torque / np.linalg.norm(self.load_per_torque)
+        driven = bool(np.linalg.norm(free.T @ load) > NULL_TOLERANCE)
+        return translating, driven
+
+    def _describe(self, motions: np.ndarray) -> str:
+        """Which bodies translate in ``motions`` (n, t), in words."""
+        size = np.linalg.norm(self.translation_vectors @ motions, axis=1)
+        moving = size > 1e-6 * size.max()  # components at round-off level do not count
+        parts = [
+            f"{body} {'x, y' if moving[2 * b] and moving[2 * b + 1] else 'x' if moving[2 * b] else 'y'}"
+            for b, body in enumerate(CENTRAL_BODIES)
+            if moving[2 * b] or moving[2 * b + 1]
+        ]
+        planets = np.nonzero(moving[6:].reshape(-1, 2).any(axis=1))[0]
+        if planets.size == self.planets:
+            parts.append("the planets on their bearings" if self.planets > 1 else "the planet on its bearing")
+        elif planets.size:
+            parts.append("planet " + ", ".join(str(p + 1) for p in planets) + " on its bearing")
+        return "; ".join(parts) + " move"
+
     @classmethod
     def from_gearset(cls, gearset: GearSet) -> "StructuralModel":
         """Assemble the matrices of ``gearset``."""
@@ -151,6 +302,7 @@ class StructuralModel:
         xc, yc, uc = (cls.index("carrier", k) for k in range(3))
         sun_vectors = np.zeros((n_planets, n))
         ring_vectors = np.zeros((n_planets, n))
+        planet_bearing_vectors: list[np.ndarray] = []
         xs, ys, us = (cls.index("sun", k) for k in range(3))
         xr, yr, ur = (cls.index("ring", k) for k in range(3))
         for p in range(n_planets):
@@ -160,6 +312,7 @@ class StructuralModel:
             tangential = np.zeros(n)
             tangential[[eta, xc, yc, uc]] = [1.0, math.sin(psi[p]), -math.cos(psi[p]), -1.0]
             bearing += kp * (np.outer(radial, radial) + np.outer(tangential, tangential))
+            planet_bearing_vectors += [radial, tangential]
 
             psi_s = psi[p] - alpha
             d = sun_vectors[p]
@@ -183,7 +336,28 @@ class StructuralModel:
         load[us] = 1.0 / r_bs
         load[uc] = -(g.sun_teeth + g.ring_teeth) / g.sun_teeth / g.carrier_radius
 
-        arrays = [mass, gyro, centripetal, bearing, sun_vectors, ring_vectors, load]
+        # K_mean as a sum of PSD terms, each with unit-scale directions, so free
+        # motions are found without comparing stiffness values (free_motions).
+        def unit(*indices):
+            vectors = np.zeros((len(indices), n))
+            vectors[np.arange(len(indices)), indices] = 1.0
+            return vectors
+
+        terms = []
+        for name in CENTRAL_BODIES:
+            spec = getattr(gearset, name)
+            terms.append(StiffnessTerm(f"{name}.bearing_stiffness", spec.bearing_stiffness, unit(cls.index(name, 0), cls.index(name, 1))))
+            terms.append(StiffnessTerm(f"{name}.torsional_stiffness", spec.torsional_stiffness, unit(cls.index(name, 2))))
+        planet_u = unit(*(cls.index(f"planet{p + 1}", 2) for p in range(n_planets)))
+        terms.append(StiffnessTerm("planet.torsional_stiffness", gearset.planet.torsional_stiffness, planet_u))
+        terms.append(StiffnessTerm("planet.bearing_stiffness", kp, np.vstack(planet_bearing_vectors)))
+        terms.append(StiffnessTerm("mesh.sun_planet", mean_stiffness("sun_planet"), sun_vectors))
+        terms.append(StiffnessTerm("mesh.ring_planet", mean_stiffness("ring_planet"), ring_vectors))
+        central_xy = unit(*(cls.index(b, c) for b in CENTRAL_BODIES for c in (0, 1)))
+        translation = np.vstack([central_xy, *planet_bearing_vectors])
+
+        arrays = [mass, gyro, centripetal, bearing, sun_vectors, ring_vectors, load, translation]
+        arrays += [t.vectors for t in terms]
         for array in arrays:
             array.setflags(write=False)
         return cls(
@@ -200,4 +374,22 @@ class StructuralModel:
             static_mesh_force_per_torque=1.0 / (n_planets * r_bs),
             damping_mass=gearset.damping.mass_coefficient,
             damping_stiffness=gearset.damping.stiffness_coefficient,
+            stiffness_terms=tuple(terms),
+            translation_vectors=translation,
         )
+
+
+def _null_space(rows: np.ndarray, n: int) -> np.ndarray:
+    """Orthonormal basis (n, r) of {q : rows @ q = 0} for unit-scale ``rows``."""
+    if rows.shape[0] == 0:
+        return np.eye(n)
+    _, sigma, vt = np.linalg.svd(rows, full_matrices=True)
+    rank = int(np.count_nonzero(sigma > NULL_TOLERANCE * sigma.max()))
+    return vt[rank:].T
+
+
+def _either(names: list[str], word: str = "or") -> str:
+    """'a', 'a or b', 'a, b or c'."""
+    if len(names) == 1:
+        return names[0]
+    return ", ".join(names[:-1]) + f" {word} " + names[-1]
