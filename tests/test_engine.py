@@ -278,6 +278,26 @@ def test_one_mean_interval_longer_than_a_block(paper_gearset):
     assert whole == pytest.approx(parts, rel=1e-12, abs=1e-9)
 
 
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(input_speed=200.0, input_torque=120.0, sample_times=[2e-5]),  # beyond the step
+        dict(input_speed=200.0, mean_edges=[1e-6, 1e-6]),  # not increasing
+        dict(input_torque=120.0, sample_times=[float("nan")]),
+        dict(input_speed=200.0, sample_times=[0.0], mean_edges=[0.0, 1e-5]),  # both
+    ],
+)
+def test_refused_advance_changes_nothing(paper_gearset, kwargs):
+    # advance() checks every argument before it applies new inputs: a refused
+    # call leaves the state, the clock and the held inputs as they were.
+    engine = Engine(paper_gearset)
+    engine.advance(3.3e-4)
+    before = engine.get_state()
+    with pytest.raises(InputError):
+        engine.advance(1e-5, **kwargs)
+    assert engine.get_state() == before
+
+
 def _replace_body(gearset, name, **fields):
     return dataclasses.replace(gearset, **{name: dataclasses.replace(getattr(gearset, name), **fields)})
 

@@ -367,6 +367,7 @@ class Engine:
         ------
         InputError
             For a negative or non-finite step, invalid inputs or sample times.
+            Every argument is checked before anything changes.
         """
         _check_finite("duration", duration)
         if duration < 0:
@@ -376,6 +377,12 @@ class Engine:
         _check_inputs(speed, torque)
         if sample_times is not None and mean_edges is not None:
             raise InputError("give either sample_times or mean_edges, not both")
+        # Every argument is checked before the inputs change, so a refused call
+        # leaves the engine as it was (the new speed may itself be refused).
+        if sample_times is not None:
+            sample_times = _check_times("sample_times", sample_times, duration, strict=False)
+        if mean_edges is not None:
+            mean_edges = _check_times("mean_edges", mean_edges, duration, strict=True)
         self._change_inputs(speed, torque)
         cycles = self._dyn.mesh_frequency * duration
         if cycles > _MAX_CYCLES_PER_CALL:
@@ -383,11 +390,11 @@ class Engine:
         event_times, event_segs, event_cycles, event_states = self._events(duration)
         result = None
         if sample_times is not None:
-            t = _check_times("sample_times", sample_times, duration, strict=False)
+            t = sample_times
             values = self._point_values(t, event_times, event_segs, event_states)
             result = Samples(self.time + t, self._angles(t), values)
         elif mean_edges is not None:
-            edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+            edges = mean_edges
             centres = (edges[1:] + edges[:-1]) / 2
             values = self._mean_values(edges, event_times, event_segs, event_states)
             result = Samples(self.time + centres, self._angles(centres), values)
@@ -399,16 +406,19 @@ class Engine:
         return result
 
     def _advance_in_pieces(self, duration: float, pieces: int, sample_times, mean_edges) -> Samples | None:
-        """Long calls in pieces of at most _MAX_CYCLES_PER_CALL mesh cycles, so memory stays bounded."""
+        """Long calls in pieces of at most _MAX_CYCLES_PER_CALL mesh cycles, so memory stays bounded.
+
+        ``sample_times`` and ``mean_edges`` are already checked by :meth:`advance`.
+        """
         if mean_edges is not None:
-            edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+            edges = mean_edges
             # Cut only at interval edges, so that every mean stays in one piece.
             wanted = np.arange(1, pieces) * (duration / pieces)
             cuts = np.unique(np.concatenate([[0.0], edges[np.minimum(np.searchsorted(edges, wanted), edges.size - 1)], [duration]]))
         else:
             cuts = np.arange(pieces + 1) * (duration / pieces)
             cuts[-1] = duration
-            times = None if sample_times is None else _check_times("sample_times", sample_times, duration, strict=False)
+            times = sample_times
         parts = []
         for a, b in zip(cuts[:-1], cuts[1:]):
             if mean_edges is not None:
