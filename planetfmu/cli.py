@@ -1,7 +1,8 @@
 """Command-line interface: ``planetfmu info|modes|simulate|sidebands|paper``.
 
 Bad input ends with exit status 2 and one readable line on stderr, never a
-traceback.
+traceback.  Output piped into a reader that stops early (``| head``) ends
+quietly with status 0.
 """
 
 from __future__ import annotations
@@ -244,10 +245,16 @@ _COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 2 bad input)."""
+    """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted)."""
     try:
         args = _parser().parse_args(argv)
         _COMMANDS[args.command](args)
+        sys.stdout.flush()  # a reader that stopped early shows here, inside the handlers below
+    # BrokenPipeError subclasses OSError, so it must be caught first.
+    except BrokenPipeError:
+        # Output piped into e.g. `head`: stop quietly, like other CLI tools.
+        _discard_stdout()
+        return 0
     except (UsageError, ConfigError, InputError) as error:
         print(f"planetfmu: error: {error}", file=sys.stderr)
         return 2
@@ -261,11 +268,16 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("planetfmu: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        # Output piped into e.g. `head`: stop quietly, like other CLI tools.
-        sys.stdout = open(os.devnull, "w")
-        return 0
     return 0
+
+
+def _discard_stdout() -> None:
+    """Point stdout at the null device, so the interpreter's final flush cannot fail again."""
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no file descriptor (stdout replaced, e.g. by a test)
+        sys.stdout = open(os.devnull, "w")
 
 
 def main_exit() -> None:

@@ -103,3 +103,37 @@ def test_console_script_is_installed():
         [sys.executable, "-m", "planetfmu.cli", "info", "--json"], capture_output=True, text=True, check=False
     )
     assert result.returncode == 0 and "mesh_frequency_hz" in result.stdout
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["modes", "--speed-rpm", "2183.6"],  # 2 kB: fails at the final flush
+    ],
+)
+def test_closed_pipe_ends_quietly(args):
+    # `planetfmu ... | head`: the reader goes away before the output is written.
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planetfmu.cli", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.close()  # like `head` that has read enough
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 0
+    assert "error" not in err and "Traceback" not in err and "Exception ignored" not in err
+
+
+def test_broken_pipe_is_not_reported_as_a_file_problem(monkeypatch, capsys):
+    # BrokenPipeError subclasses OSError: caught after OSError it became
+    # "cannot use ..." with exit 2.
+    class ClosedPipe:
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    assert main(["info"]) == 0
+    assert capsys.readouterr().err == ""
