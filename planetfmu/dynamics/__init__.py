@@ -5,6 +5,7 @@
 * :mod:`.mesh_schedule`: the square-wave mesh stiffness with mesh phasing;
 * :mod:`.modes`: natural frequencies and mode types;
 * :mod:`.modal`: the reduced model and its eigendecomposition per speed;
+* :mod:`.stability`: Floquet multipliers, the stability check, predicted zones and charts;
 * :mod:`.engine`: exact time stepping;
 * :mod:`.channels`: the layout of the engine's output channels.
 """
@@ -22,6 +23,13 @@ _LAZY = {
     "Samples": ".engine",
     "Mode": ".modes",
     "natural_modes": ".modes",
+    "Stability": ".stability",
+    "StabilityChart": ".stability",
+    "Zone": ".stability",
+    "floquet_multipliers": ".stability",
+    "predicted_zones": ".stability",
+    "stability_chart": ".stability",
+    "stability_margin": ".stability",
 }
 __getattr__, __dir__ = lazy_exports(__name__, _LAZY)
 __all__ = sorted([*_LAZY, "Kinematics", "carrier_speed", "kinematics"])

@@ -85,10 +85,20 @@ class Engine:
     Raises
     ------
     ConfigError
-        If the gear set can translate freely (no support against a rigid
-        translation), which the model does not support.
+        If the gear set can move freely in a way the model does not support
+        (a body on no bearing, or a free rotation the input torque drives).
     InputError
-        If ``start`` or an initial input is invalid.
+        If ``start`` or an initial input is invalid, or the free vibration
+        does not decay at the initial speed (parametric resonance, no
+        damping, centripetal softening; :mod:`.stability`).
+
+    Notes
+    -----
+    Every speed the engine uses is checked when its modal data are built
+    (:meth:`dynamics`): the largest Floquet multiplier of one mesh cycle must
+    be below 1 - 1e-12 (docs/stability.md).  A refused call (``advance``,
+    ``step``, ``step_means``, ``set_state``) changes nothing: not the state,
+    the clock, the held inputs or the cache of modal data.
     """
 
     def __init__(
@@ -132,7 +142,14 @@ class Engine:
             self.set_physical_state(np.zeros(self.state_size))
 
     def dynamics(self, input_speed: float) -> SpeedDynamics:
-        """Modal data at sun speed ``input_speed`` (rad/s), cached."""
+        """Modal data at sun speed ``input_speed`` (rad/s), cached.
+
+        Raises
+        ------
+        InputError
+            If the free vibration does not decay at this speed; the cache is
+            then left as it was.
+        """
         dyn = self._cache.get(input_speed)
         if dyn is None:
             dyn = SpeedDynamics(self.reduced, self.schedule, input_speed)
@@ -366,8 +383,9 @@ class Engine:
         Raises
         ------
         InputError
-            For a negative or non-finite step, invalid inputs or sample times.
-            Every argument is checked before anything changes.
+            For a negative or non-finite step, invalid inputs or sample times,
+            or a speed at which the free vibration does not decay.  Every
+            argument is checked before anything changes.
         """
         _check_finite("duration", duration)
         if duration < 0:

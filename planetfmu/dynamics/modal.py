@@ -10,7 +10,10 @@ and once per sun speed (:class:`SpeedDynamics`):
   docs/model.md, "Rigid-body rotation");
 * every constant-stiffness segment of the mesh cycle is diagonalised, the
   transfer of modal coordinates at each switching instant and the map over
-  one whole mesh cycle are formed.
+  one whole mesh cycle are formed;
+* the eigenvalues of that map (the Floquet multipliers) decide whether the
+  free vibration decays at this speed; a speed where it does not is refused
+  (:mod:`.stability`, docs/stability.md).
 """
 
 from __future__ import annotations
@@ -26,8 +29,9 @@ from .channels import ChannelLayout
 from .kinematics import carrier_speed as carrier_speed_of
 from .mesh_schedule import MeshSchedule
 from .model import StructuralModel
+from .stability import Stability, assess
 
-__all__ = ["ReducedModel", "SpeedDynamics"]
+__all__ = ["ReducedModel", "SpeedDynamics", "speed_stability"]
 
 _SAME_SUBSPACE = 1e-8  # rad: largest principal angle between two bases of the free motions
 
@@ -137,6 +141,89 @@ class ReducedModel:
         return H, h
 
 
+class _CycleData:
+    """Each segment's eigendecomposition and the mesh-cycle map at one sun speed.
+
+    What both the engine (:class:`SpeedDynamics`) and the stability check
+    (:func:`speed_stability`) need, computed in one place so that both judge
+    the same numbers.
+    """
+
+    def __init__(self, reduced: "ReducedModel", schedule: MeshSchedule, input_speed: float):
+        self.input_speed = input_speed
+        self.carrier_speed = carrier_speed_of(reduced.gearset, input_speed)
+        self.mesh_frequency = reduced.gearset.geometry.ring_teeth * self.carrier_speed / (2 * math.pi)
+        S = schedule.segments
+        m = reduced.state_size
+        nr = m // 2
+        damping = reduced._damping + self.carrier_speed * reduced._gyro
+        scale = reduced._state_scale
+        lam = np.empty((S, m), complex)
+        V = np.empty((S, m, m), complex)
+        Vinv = np.empty((S, m, m), complex)
+        xeq = np.zeros((S, m))
+        self.state_matrices = []
+        for k in range(S):
+            A, stiffness = reduced.state_matrix(schedule.segment_stiffness[k], self.carrier_speed, damping)
+            self.state_matrices.append(A)
+            xeq[k, :nr] = np.linalg.solve(stiffness, reduced._load)
+            # Eigenvectors of the velocity-scaled matrix are well conditioned
+            # (cond ~ 20 instead of ~ 5e5), which keeps switching exact to 1e-13.
+            w, vec = scipy.linalg.eig(A * scale[:, None] / scale[None, :])
+            lam[k] = w
+            V[k] = vec / scale[:, None]
+            Vinv[k] = np.linalg.inv(vec) * scale[None, :]
+        self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
+        nxt = np.roll(np.arange(S), -1)
+        # z in segment k+1 coordinates = trans[k] @ z_k + trans_offset[k]*torque
+        self.trans = np.einsum("kij,kjl->kil", Vinv[nxt], V)
+        self.trans_offset = np.einsum("kij,kj->ki", Vinv[nxt], xeq - xeq[nxt])
+        multipliers = None
+        if self.mesh_frequency > 0:
+            durations = schedule.segment_lengths / self.mesh_frequency
+            self.durations = durations
+            full = np.exp(lam * durations[:, None])
+            # Maps from the start of segment 0 to the start of segment k.
+            P = np.empty((S + 1, m, m), complex)
+            p = np.empty((S + 1, m), complex)
+            P[0], p[0] = np.eye(m), 0.0
+            for k in range(S):
+                step = self.trans[k] * full[k][None, :]
+                P[k + 1] = step @ P[k]
+                p[k + 1] = step @ p[k] + self.trans_offset[k]
+            self.P, self.p = P, p
+            # The cycle map in modal coordinates is similar to the monodromy
+            # matrix, so its eigenvalues are the Floquet multipliers (~1 ms of
+            # the ~15 ms this constructor takes).
+            multipliers = np.linalg.eigvals(P[S])
+        self.stability = assess(
+            lam,
+            multipliers,
+            mesh_frequency=self.mesh_frequency,
+            input_speed=input_speed,
+            carrier_speed=self.carrier_speed,
+        )
+
+
+def speed_stability(reduced: "ReducedModel", schedule: MeshSchedule, input_speed: float) -> Stability:
+    """Stability of the free vibration at sun speed ``input_speed`` (rad/s), without refusing.
+
+    The numbers the engine's check (:class:`SpeedDynamics`) judges.
+
+    Parameters
+    ----------
+    reduced : ReducedModel
+    schedule : MeshSchedule
+    input_speed : float
+        Sun speed (rad/s), >= 0.
+
+    Returns
+    -------
+    Stability
+    """
+    return _CycleData(reduced, schedule, input_speed).stability
+
+
 class SpeedDynamics:
     """Modal data of every stiffness segment at one sun speed.
 
@@ -156,41 +243,36 @@ class SpeedDynamics:
     cycle_map, cycle_offset : ndarray
         The mesh-cycle map in modal coordinates of segment 0: z(T) =
         cycle_map @ z(0) + cycle_offset*torque (only when the mesh turns).
+    stability : Stability
+        The Floquet verdict (:mod:`.stability`); always stable, since an
+        unstable speed is refused.
+
+    Raises
+    ------
+    InputError
+        If the free vibration does not decay at this speed (parametric
+        resonance, no damping, or centripetal softening): the message names
+        the speed, the largest Floquet multiplier and what to change.
     """
 
     def __init__(self, reduced: "ReducedModel", schedule: MeshSchedule, input_speed: float):
+        data = _CycleData(reduced, schedule, input_speed)
+        # Refuse before anything else is built: nothing of an unstable speed is kept.
+        if not data.stability.stable:
+            raise InputError(data.stability.message(reduced.gearset))
+        self.stability = data.stability
         self.input_speed = input_speed
-        self.carrier_speed = carrier_speed_of(reduced.gearset, input_speed)
-        self.mesh_frequency = reduced.gearset.geometry.ring_teeth * self.carrier_speed / (2 * math.pi)
-        sched = schedule
-        S = sched.segments
+        self.carrier_speed = data.carrier_speed
+        self.mesh_frequency = data.mesh_frequency
+        S = schedule.segments
         m = reduced.state_size
-        nr = m // 2
-        damping = reduced._damping + self.carrier_speed * reduced._gyro
-        scale = reduced._state_scale
-        lam = np.empty((S, m), complex)
-        V = np.empty((S, m, m), complex)
-        Vinv = np.empty((S, m, m), complex)
-        xeq = np.zeros((S, m))
+        lam, V, Vinv, xeq = data.lam, data.V, data.Vinv, data.xeq
         out_modal = np.empty((S, reduced.output_count, m), complex)
         out_eq = np.empty((S, reduced.output_count))
         for k in range(S):
-            A, stiffness = reduced.state_matrix(sched.segment_stiffness[k], self.carrier_speed, damping)
-            xeq[k, :nr] = np.linalg.solve(stiffness, reduced._load)
-            # Eigenvectors of the velocity-scaled matrix are well conditioned
-            # (cond ~ 20 instead of ~ 5e5), which keeps switching exact to 1e-13.
-            w, vec = scipy.linalg.eig(A * scale[:, None] / scale[None, :])
-            lam[k] = w
-            V[k] = vec / scale[:, None]
-            Vinv[k] = np.linalg.inv(vec) * scale[None, :]
-            H, h = reduced.output_map(sched.segment_stiffness[k], A)
+            H, h = reduced.output_map(schedule.segment_stiffness[k], data.state_matrices[k])
             out_modal[k] = H @ V[k]
             out_eq[k] = H @ xeq[k] + h
-        if lam.real.max() > 0:
-            raise InputError(
-                f"input_speed must stay below the speed where centripetal softening makes the model "
-                f"unstable; {input_speed:g} rad/s (carrier {self.carrier_speed:g} rad/s) is beyond it"
-            )
         self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
         self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
         self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
@@ -219,22 +301,10 @@ class SpeedDynamics:
             self.pad_index[k, :used] = self.half_modes[k]
             self.pad_weight[k, :used] = 1.0
             self.pad_out[k, :used] = self.half_out[k]
-        nxt = np.roll(np.arange(S), -1)
-        # z in segment k+1 coordinates = trans[k] @ z_k + trans_offset[k]*torque
-        self.trans = np.einsum("kij,kjl->kil", Vinv[nxt], V)
-        self.trans_offset = np.einsum("kij,kj->ki", Vinv[nxt], xeq - xeq[nxt])
+        self.trans, self.trans_offset = data.trans, data.trans_offset
         if self.mesh_frequency > 0:
-            durations = sched.segment_lengths / self.mesh_frequency
-            self.durations = durations
-            full = np.exp(lam * durations[:, None])
-            # Maps from the start of segment 0 to the start of segment k.
-            P = np.empty((S + 1, m, m), complex)
-            p = np.empty((S + 1, m), complex)
-            P[0], p[0] = np.eye(m), 0.0
-            for k in range(S):
-                step = self.trans[k] * full[k][None, :]
-                P[k + 1] = step @ P[k]
-                p[k + 1] = step @ p[k] + self.trans_offset[k]
+            P, p = data.P, data.p
+            self.durations = data.durations
             self.from_cycle_start, self.from_cycle_start_offset = P[:S], p[:S]
             self.from_cycle_start_t = np.ascontiguousarray(P[:S].transpose(0, 2, 1))
             self.cycle_map, self.cycle_offset = P[S], p[S]
