@@ -25,7 +25,8 @@ from fmpy import extract  # noqa: E402
 
 from planetfmu.config import Damping, GearSet, Operation  # noqa: E402
 from planetfmu.dynamics.engine import Engine  # noqa: E402
-from planetfmu.errors import FmuError, InputError  # noqa: E402
+from planetfmu.errors import ConfigError, FmuError, InputError  # noqa: E402
+from planetfmu.fmi.variables import gearbox_variables, gearset_from_parameters  # noqa: E402
 from planetfmu.masters import cosimulate  # noqa: E402
 from planetfmu.masters.fmu_instance import FmuInstance  # noqa: E402
 from planetfmu.fmi.build import build_fmus  # noqa: E402
@@ -99,11 +100,20 @@ def test_any_parameters_run_or_fail_cleanly(fmus, sun_teeth, planet_teeth, sun_m
         "sun_mass": sun_mass,
         "mesh_sun_planet_stiffness_min": stiffness_min,
     }
+    # The library decides: the FMU fails exactly when it refuses, with its
+    # message, and otherwise runs exactly as the library's stream.
+    defaults = {spec.name: spec.start for spec in gearbox_variables(GearSet()) if spec.causality == "parameter"}
+    try:
+        stream = GearboxStream(gearset_from_parameters({**defaults, **parameters}, GearSet()))
+        refused = None
+    except (ConfigError, InputError) as error:
+        stream, refused = None, str(error)
     try:
         instance = start(fmus, "gearbox", "property", parameters)
     except FmuError as error:
         message = str(error)
-        assert "exitInitializationMode" in message and "status 4" in message
+        assert refused is not None, message
+        assert "exitInitializationMode" in message and "status 4" in message and refused in message
         # The logged message names an FMU variable and the rule it breaks (a
         # parametrically unstable set names the speed it is unstable at).
         assert re.search(
@@ -113,11 +123,15 @@ def test_any_parameters_run_or_fail_cleanly(fmus, sun_teeth, planet_teeth, sun_m
         )
         assert "must" in message
         return
+    assert refused is None, refused
     try:
-        refs = instance.refs(GEARBOX_OUTPUTS)
+        refs = instance.refs(ALL_GEARBOX_OUTPUTS)
         for k in range(20):
             instance.call(instance.fmu.doStep, k * 2e-5, 2e-5)
-        assert all(math.isfinite(v) for v in instance.fmu.getReal(refs))
+            out = stream.step(2e-5, SPEED, 150.0, at=k * 2e-5)
+        teeth = stream.gearset.geometry.ring_teeth
+        expected = [out.carrier_angle, out.carrier_speed, teeth * out.carrier_speed / (2 * math.pi)] + out.values.tolist()
+        assert instance.fmu.getReal(refs) == expected
     finally:
         instance.close()
 
@@ -398,11 +412,18 @@ def test_sensor_parameters_fail_cleanly(fmus, parameters, fragment):
 def test_sensor_discards_non_finite_inputs(fmus):
     instance = start(fmus, "sensor", "sensor")
     try:
-        instance.set({"carrier_angle": float("nan")})
-        with pytest.raises(FmuError, match="carrier_angle must be finite"):
+        refs = instance.refs(["signal", "mf_1", "mf_2", "mf_3", "mf_4"])
+        before = instance.fmu.getReal(refs)
+        instance.set({"carrier_angle": float("nan"), "v_2": 2.0})
+        with pytest.raises(FmuError, match="status 2.*carrier_angle must be finite"):
             instance.call(instance.fmu.doStep, 0.0, 2e-5)
+        assert instance.fmu.getReal(refs) == before  # nothing half-done
         instance.set({"carrier_angle": 0.3})
         instance.call(instance.fmu.doStep, 0.0, 2e-5)
+        from planetfmu.signals.sensor import transducer_sample
+
+        signal, mf = transducer_sample(0.3, [0.0, 2.0, 0.0, 0.0], GearSet().sensor)
+        assert instance.fmu.getReal(refs) == [signal] + list(mf)
     finally:
         instance.close()
 
