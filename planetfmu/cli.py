@@ -1,4 +1,4 @@
-"""Command-line interface: ``planetfmu info|modes|simulate|sidebands|paper``.
+"""Command-line interface: ``planetfmu info|modes|stability|simulate|sidebands|paper|...``.
 
 Bad input ends with exit status 2 and one readable line on stderr, never a
 traceback.  Output piped into a reader that stops early (``| head``) ends
@@ -55,6 +55,14 @@ def _parser() -> argparse.ArgumentParser:
     config_option(p)
     p.add_argument("--speed-rpm", type=float, default=0.0, metavar="X", help="sun (input) speed in rpm (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON")
+
+    p = sub.add_parser("stability", help="largest Floquet multiplier over a speed range, and predicted resonance zones")
+    config_option(p)
+    p.add_argument("--rpm-range", nargs=2, type=float, metavar=("A", "B"),
+                   help="sun speed range in rpm, 0 < A < B (default 0.1x to 3x the operating point)")
+    p.add_argument("--points", type=int, default=200, metavar="N", help="speeds from A to B (default 200)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="FILE.png", help="also draw the chart into a PNG file")
 
     def run_options(p):
         length = p.add_mutually_exclusive_group()
@@ -125,6 +133,54 @@ def _modes(args) -> None:
     print(f"{'frequency (Hz)':>15}  {'type':<13} multiplicity")
     for mode in modes:
         print(f"{mode.frequency_hz:15.2f}  {mode.type:<13} {mode.multiplicity}")
+
+
+_MAX_POINTS = 100_000  # a chart of more speeds takes hours (~15 ms each)
+
+
+def _stability(args) -> None:
+    from .dynamics.stability import stability_chart
+
+    gearset = load_config(args.config)
+    operating = gearset.operation.input_speed / RPM
+    if args.rpm_range is None:
+        if operating <= 0:
+            raise InputError("--rpm-range is needed: the default range (0.1x to 3x the operating point) is empty at 0 rpm")
+        low, high = 0.1 * operating, 3.0 * operating
+    else:
+        low, high = args.rpm_range
+        if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
+            raise InputError(f"--rpm-range must be two finite speeds 0 < A < B in rpm, got {low!r} {high!r}")
+    if not 2 <= args.points <= _MAX_POINTS:
+        raise InputError(f"--points must be an integer from 2 to {_MAX_POINTS}, got {args.points}")
+    plot = Path(args.plot) if args.plot else None
+    if plot is not None:
+        if plot.suffix.lower() != ".png":
+            raise InputError(f"--plot must name a .png file, got {args.plot!r}")
+        if not plot.parent.exists():
+            raise InputError(f"--plot: folder {str(plot.parent)!r} does not exist")
+    chart = stability_chart(gearset, np.linspace(low, high, args.points) * RPM, progress=True)
+    intervals = [[a / RPM, b / RPM] for a, b in chart.unstable_intervals()]
+    if plot is not None:
+        from .reports.stability_chart import draw_stability_chart
+
+        draw_stability_chart(chart, operating_rpm=operating if low <= operating <= high else None).save(plot)
+    if args.json:
+        print(json.dumps({**chart.as_dict(), "unstable_intervals_rpm": intervals, "operating_rpm": operating}))
+        return
+    print("Largest |Floquet multiplier| per mesh cycle of the free vibration (stable below 1; docs/stability.md)")
+    print(f"{'rpm':>10}  {'multiplier':>12}  stable")
+    for rpm, rho, ok in zip(chart.rpm, chart.multipliers, chart.stable):
+        print(f"{rpm:10.2f}  {rho:12.6f}  {'yes' if ok else 'no'}")
+    listed = ", ".join(f"{a:.6g}-{b:.6g}" for a, b in intervals) if intervals else "none"
+    print(f"unstable (rpm): {listed}")
+    print(f"predicted zones (first order; h = mesh harmonic; {len(chart.zones)} in range):")
+    print(f"{'rpm':>10}  {'+-rpm':>7}  {'kind':<11}  {'h':>2}  {'modes':<48} opens")
+    for zone in chart.zones:
+        modes = " + ".join(f"{m.frequency_hz:.1f} Hz {m.type}" for m in zone.modes)
+        print(f"{zone.rpm:10.2f}  {zone.half_width / RPM:7.2f}  {zone.kind:<11}  {zone.harmonic:>2}  {modes:<48} {'yes' if zone.opens else 'no'}")
+    if plot is not None:
+        print(f"wrote {plot}")
 
 
 def _run_to_csv(args, runner, **extra) -> None:
@@ -236,6 +292,7 @@ def _paper(args) -> None:
 _COMMANDS = {
     "info": _info,
     "modes": _modes,
+    "stability": _stability,
     "simulate": _simulate,
     "cosim": _cosim,
     "build-fmus": _build_fmus,

@@ -79,6 +79,13 @@ def test_simulate_with_input_file(capsys, tmp_path):
         (["simulate", "--duration", "0.001", "--sample-rate", "1", "--out", "x.csv"], "at least 2"),
         (["build-fmus", "--out", "x.csv"], "cannot use"),
         (["paper", "--library", "--out", "x.csv"], "cannot use"),
+        (["stability", "--points", "1"], "--points must be an integer from 2"),
+        (["stability", "--points", "many"], "invalid int value"),
+        (["stability", "--rpm-range", "3000", "1000"], "--rpm-range must be two finite speeds 0 < A < B"),
+        (["stability", "--rpm-range", "0", "1000"], "--rpm-range must be two finite speeds 0 < A < B"),
+        (["stability", "--rpm-range", "1000"], "expected 2 arguments"),
+        (["stability", "--plot", "chart.jpg"], "--plot must name a .png file"),
+        (["stability", "--plot", "no/such/folder/c.png"], "does not exist"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, monkeypatch, args, fragment):
@@ -105,10 +112,58 @@ def test_console_script_is_installed():
     assert result.returncode == 0 and "mesh_frequency_hz" in result.stdout
 
 
+def test_unstable_operating_point_is_one_line_and_exit_2(capsys, tmp_path):
+    # b = 1e-7 s at the paper's 2183.6 rpm: largest Floquet multiplier 1.25
+    # (docs/stability.md).  The run is refused before it starts.
+    config = tmp_path / "low_damping.toml"
+    config.write_text("[damping]\nstiffness_coefficient = 1e-7\n")
+    code, out, err = run(capsys, "simulate", "--config", str(config), "--revolutions", "1", "--out", str(tmp_path / "x.csv"))
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "unstable" in lines[0] and "2183.6 rpm" in lines[0]
+    assert not (tmp_path / "x.csv").exists() and out == ""
+
+
+def test_undamped_config_gets_the_damping_message(capsys, tmp_path):
+    config = tmp_path / "undamped.toml"
+    config.write_text("[damping]\nstiffness_coefficient = 0.0\nmass_coefficient = 0.0\n")
+    code, _, err = run(capsys, "simulate", "--config", str(config), "--revolutions", "1", "--out", str(tmp_path / "x.csv"))
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "undamped" in lines[0] and "centripetal" not in lines[0]
+
+
+def test_stability_json_and_plot(capsys, tmp_path):
+    plot = tmp_path / "chart.png"
+    code, out, err = run(capsys, "stability", "--rpm-range", "2000", "2400", "--points", "11", "--json", "--plot", str(plot))
+    assert code == 0
+    data = json.loads(out)  # one JSON object, nothing else on stdout
+    assert set(data) == {"speeds_rpm", "multiplier", "stable", "cause", "zones", "unstable_intervals_rpm", "operating_rpm"}
+    assert data["speeds_rpm"] == pytest.approx(list(range(2000, 2401, 40)))
+    assert len(data["multiplier"]) == len(data["stable"]) == 11
+    assert all(data["stable"]) and max(data["multiplier"]) < 1  # the default damping
+    assert data["unstable_intervals_rpm"] == [] and data["operating_rpm"] == pytest.approx(2183.6)
+    assert data["zones"], "the range holds predicted zones"
+    for zone in data["zones"]:
+        assert {"kind", "harmonic", "modes", "rpm", "half_width_rpm", "opens"} <= set(zone)
+        assert zone["kind"] in ("primary", "combination") and 2000 <= zone["rpm"] <= 2400
+        assert len(zone["modes"]) == (1 if zone["kind"] == "primary" else 2)
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_stability_table_marks_unstable_speeds(capsys, tmp_path):
+    config = tmp_path / "low_damping.toml"
+    config.write_text("[damping]\nstiffness_coefficient = 1e-7\n")
+    code, out, _ = run(capsys, "stability", "--config", str(config), "--rpm-range", "2180", "2190", "--points", "3")
+    rows = [line.split() for line in out.splitlines() if line.strip()[:1].isdigit()][:3]
+    assert code == 0 and [r[0] for r in rows] == ["2180.00", "2185.00", "2190.00"]
+    assert [r[2] for r in rows] == ["no", "no", "no"] and all(float(r[1]) > 1 for r in rows)
+    assert "unstable (rpm): 2180-2190" in out and "predicted zones" in out
+
+
 @pytest.mark.parametrize(
     "args",
     [
         ["modes", "--speed-rpm", "2183.6"],  # 2 kB: fails at the final flush
+        ["stability", "--rpm-range", "2000", "2100", "--points", "300"],  # 10 kB: fails while printing
     ],
 )
 def test_closed_pipe_ends_quietly(args):

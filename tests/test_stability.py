@@ -357,6 +357,25 @@ def test_chart_rejects_bad_speeds(paper_gearset, speeds):
         stability_chart(paper_gearset, speeds)
 
 
+def test_plotted_data_equals_the_chart(paper_gearset, tmp_path):
+    from planetfmu.reports.stability_chart import draw_stability_chart
+
+    gs = with_damping(paper_gearset, 1e-7)
+    chart = stability_chart(gs, np.linspace(2000, 2400, 21) * RPM)
+    drawn = draw_stability_chart(chart, operating_rpm=PAPER_RPM)
+    curve = drawn.figure.axes[0].lines[0].get_xydata()
+    assert np.array_equal(curve[:, 0], chart.rpm) and np.array_equal(curve[:, 1], chart.multipliers)
+    assert np.array_equal(drawn.speeds_rpm, chart.rpm) and np.array_equal(drawn.multipliers, chart.multipliers)
+    limit = drawn.figure.axes[0].lines[1].get_ydata()
+    assert np.all(np.asarray(limit) == 1.0)  # the rho = 1 line
+    unstable = drawn.figure.axes[0].lines[2].get_xydata()
+    assert np.array_equal(unstable[:, 0], chart.rpm[~chart.stable])
+    bands = np.array([[z.input_speed - z.half_width, z.input_speed + z.half_width] for z in chart.zones]) / RPM
+    assert np.array_equal(drawn.zone_bands_rpm, bands.reshape(-1, 2))
+    path = drawn.save(tmp_path / "chart.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_ring_support_of_1e20_runs(paper_gearset):
     # A stiffer ring support is no free motion: the modal check judges the
     # structure, not the stiffness scale, and the free vibration is stable.
