@@ -524,7 +524,8 @@ class Engine:
         Raises
         ------
         InputError
-            For a negative or non-finite step or invalid inputs.
+            For a negative or non-finite step or invalid inputs, or a speed at
+            which the free vibration does not decay; nothing changes then.
         """
         _check_finite("duration", duration)
         if duration < 0:
@@ -567,6 +568,12 @@ class Engine:
         The fast path of ``advance(duration, ..., mean_edges=...)`` for
         acquisition one communication step at a time; rows are intervals,
         columns as :func:`output_names`.
+
+        Raises
+        ------
+        InputError
+            For a bad interval count or step, invalid inputs, or a speed at
+            which the free vibration does not decay; nothing changes then.
         """
         if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
             raise InputError(f"intervals must be an integer >= 1, got {intervals!r}")
