@@ -16,6 +16,7 @@ from pythonfmu.enums import Fmi2Status
 
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
 fmi = importlib.import_module(LIBRARY + ".fmi.variables")
+guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
 streaming = importlib.import_module(LIBRARY + ".runs.stream")
 errors = importlib.import_module(LIBRARY + ".errors")
 
@@ -26,7 +27,7 @@ NOT_INITIALISED = (
 )
 
 
-@fmi.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
+@guard.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
 class PlanetaryGearbox(Fmi2Slave):
     author = "planetfmu"
     description = "Planetary gear set vibration: Lin & Parker model, square-wave mesh stiffness, exact integration"
@@ -36,8 +37,7 @@ class PlanetaryGearbox(Fmi2Slave):
         self._base = fmi.gearset_from_resources(self.resources)
         self._specs = fmi.gearbox_variables(self._base)
         fmi.register(self, self._specs, pythonfmu)
-        outputs = [s.name for s in self._specs if s.causality == "output" and s.type == "Real"]
-        self._channels = outputs[3:]  # after carrier_angle, carrier_speed, mesh_frequency
+        self._channels = fmi.output_names(self._base.geometry.planets)  # the engine's channels, in its order
         self._stream = None
         self._start_time = 0.0
 
@@ -60,7 +60,7 @@ class PlanetaryGearbox(Fmi2Slave):
                 start_time=self._start_time,
             )
         except (errors.ConfigError, errors.InputError) as error:
-            self.log(f"PlanetaryGearbox: {error}", Fmi2Status.error)
+            self.log(f"PlanetaryGearbox: {fmi.fmu_message(error)}", Fmi2Status.error)
             raise
 
     def terminate(self):
@@ -99,7 +99,7 @@ class PlanetaryGearbox(Fmi2Slave):
         try:
             out = self._stream.step(step_size, self.input_speed, self.input_torque, at=current_time)
         except errors.InputError as error:
-            self.log(f"PlanetaryGearbox at t = {current_time!r} s: {error}", Fmi2Status.error)
+            self.log(f"PlanetaryGearbox at t = {current_time!r} s: {fmi.fmu_message(error)}", Fmi2Status.error)
             return False
         self._publish(out)
         return True

@@ -14,6 +14,7 @@ from pythonfmu.enums import Fmi2Status
 
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
 fmi = importlib.import_module(LIBRARY + ".fmi.variables")
+guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
 sensor = importlib.import_module(LIBRARY + ".signals.sensor")
 errors = importlib.import_module(LIBRARY + ".errors")
 
@@ -23,7 +24,7 @@ NOT_INITIALISED = (
 )
 
 
-@fmi.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
+@guard.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
 class RingSensor(Fmi2Slave):
     author = "planetfmu"
     description = "Ring-mounted transducer: distance-based modulation of each planet's vibration (Graja et al.)"

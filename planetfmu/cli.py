@@ -15,18 +15,15 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
+# Only what every command needs is imported here (no scipy): each command
+# imports its own machinery, so `planetfmu info` starts fast.
 from .config import RPM, load_config
-from .runs.csv_io import read_columns_csv, write_record_csv, write_rows_csv
-from .errors import ConfigError, FmuError, InputError
-from .fmi.build import DEFAULT_FMU_DIR
-from .runs.inputs import InputSchedule
 from .dynamics.kinematics import carrier_speed, kinematics
-from .dynamics.modes import natural_modes
+from .errors import ConfigError, FmuError, InputError
+from .fmi import DEFAULT_FMU_DIR
+from .masters import MASTERS
+from .runs.defaults import DEFAULT_SAMPLE_RATE
 from .signals.sensor import COUPLINGS
-from .runs.batch import DEFAULT_SAMPLE_RATE, iter_simulation, record_length
-from .signals.spectrum import LINE_COLUMNS, amplitude_spectrum, lines_to_rows, sideband_lines
 
 __all__ = ["main", "main_exit"]
 
@@ -86,11 +83,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--column", default="signal", help="column to analyse (default signal)")
     p.add_argument("--out", metavar="TABLE.csv", help="also write the table as CSV")
 
-    p = sub.add_parser("cosim", help="run the FMUs with the fmpy master and write a CSV record")
+    p = sub.add_parser("cosim", help="run the FMUs under a co-simulation master and write a CSV record")
     config_option(p)
     run_options(p)
     p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
-    p.add_argument("--master", choices=("fmpy", "libcosim"), default="fmpy", help="co-simulation engine (default fmpy)")
+    p.add_argument("--master", choices=MASTERS, default="fmpy",
+                   help="co-simulation engine (default fmpy); ssp (fmpy's SSP runner) takes constant inputs only")
 
     p = sub.add_parser("build-fmus", help="build PlanetaryGearbox.fmu and RingSensor.fmu")
     config_option(p)
@@ -126,6 +124,8 @@ def _modes(args) -> None:
     gearset = load_config(args.config)
     if not math.isfinite(args.speed_rpm) or args.speed_rpm < 0:
         raise InputError(f"--speed-rpm must be a finite number >= 0, got {args.speed_rpm!r}")
+    from .dynamics.modes import natural_modes
+
     modes = natural_modes(gearset, carrier_speed(gearset, args.speed_rpm * RPM))
     if args.json:
         print(json.dumps({"modes": [asdict(m) for m in modes]}))
@@ -159,6 +159,8 @@ def _stability(args) -> None:
             raise InputError(f"--plot must name a .png file, got {args.plot!r}")
         if not plot.parent.exists():
             raise InputError(f"--plot: folder {str(plot.parent)!r} does not exist")
+    import numpy as np
+
     chart = stability_chart(gearset, np.linspace(low, high, args.points) * RPM, progress=True)
     intervals = [[a / RPM, b / RPM] for a, b in chart.unstable_intervals()]
     if plot is not None:
@@ -184,6 +186,10 @@ def _stability(args) -> None:
 
 
 def _run_to_csv(args, runner, **extra) -> None:
+    from .runs.batch import record_length
+    from .runs.csv_io import write_record_csv
+    from .runs.inputs import InputSchedule
+
     gearset = load_config(args.config)
     inputs = InputSchedule.from_csv(args.input_file, gearset) if args.input_file else None
     options = dict(
@@ -202,6 +208,8 @@ def _run_to_csv(args, runner, **extra) -> None:
 
 
 def _simulate(args) -> None:
+    from .runs.batch import iter_simulation
+
     _run_to_csv(args, iter_simulation)
 
 
@@ -241,6 +249,9 @@ def _parse_harmonics(text: str) -> list[int]:
 def _sidebands(args) -> None:
     gearset = load_config(args.config)
     harmonics = _parse_harmonics(args.harmonics)
+    from .runs.csv_io import read_columns_csv, write_rows_csv
+    from .signals.spectrum import LINE_COLUMNS, amplitude_spectrum, lines_to_rows, sideband_lines
+
     columns = read_columns_csv(args.record, required=("time", "carrier_angle", args.column))
     time, angle = columns["time"], columns["carrier_angle"]
     if time.size < 3:
@@ -263,7 +274,7 @@ def _sidebands(args) -> None:
     print(f"f_c = {f_carrier:.4f} Hz, f_mesh = {g.ring_teeth * f_carrier:.3f} Hz, {spectrum.revolutions} revolutions")
     print(f"{'frequency (Hz)':>15}  {'line':<20} {'amplitude':>12} {'level (dB)':>10}  paper  per-planet")
     for line in lines:
-        level = f"{line.level_db:10.1f}" if np.isfinite(line.level_db) else f"{'-inf':>10}"
+        level = f"{line.level_db:10.1f}" if math.isfinite(line.level_db) else f"{'-inf':>10}"
         print(
             f"{line.frequency_hz:15.2f}  {line.label:<20} {line.amplitude:12.5g} {level}  "
             f"{'yes' if line.paper_rule else 'no':<5}  {'yes' if line.per_planet_rule else 'no'}"

@@ -24,8 +24,8 @@ fmpy = pytest.importorskip("fmpy")
 from fmpy import extract  # noqa: E402
 
 from planetfmu.config import Damping, GearSet, Operation  # noqa: E402
-from planetfmu.dynamics.engine import Engine  # noqa: E402
 from planetfmu.errors import ConfigError, FmuError, InputError  # noqa: E402
+from planetfmu.fmi.variables import fmu_message  # noqa: E402
 from planetfmu.fmi.variables import gearbox_variables, gearset_from_parameters  # noqa: E402
 from planetfmu.masters import cosimulate  # noqa: E402
 from planetfmu.masters.fmu_instance import FmuInstance  # noqa: E402
@@ -107,7 +107,7 @@ def test_any_parameters_run_or_fail_cleanly(fmus, sun_teeth, planet_teeth, sun_m
         stream = GearboxStream(gearset_from_parameters({**defaults, **parameters}, GearSet()))
         refused = None
     except (ConfigError, InputError) as error:
-        stream, refused = None, str(error)
+        stream, refused = None, fmu_message(error)  # the library's reason, in the FMU's variable names
     try:
         instance = start(fmus, "gearbox", "property", parameters)
     except FmuError as error:
@@ -339,29 +339,15 @@ def test_fmpy_simulate_fmu_from_a_start_time(fmus):
         assert np.abs(np.asarray(late[name]) - np.asarray(early[name])).max() <= 1e-9 * scale, name
 
 
-def _engine_refuses_parametric_instability() -> bool:
-    unstable = dataclasses.replace(GearSet(), damping=Damping(stiffness_coefficient=1e-7))
-    try:
-        Engine(unstable)
-    except InputError:
-        return True
-    return False
-
-
-needs_stability_check = pytest.mark.skipif(
-    not _engine_refuses_parametric_instability(),
-    reason="needs the engine's parametric-stability check (InputError for an unstable operating point)",
-)
-
-
-@needs_stability_check
 def test_an_unstable_operating_point_fails_initialisation(fmus):
     # b = 1e-7 s leaves the default speed parametrically unstable (largest Floquet multiplier 1.25).
-    with pytest.raises(FmuError, match=r"ExitInitializationMode failed with status 4.*input_speed .* is unstable"):
+    with pytest.raises(FmuError, match=r"ExitInitializationMode failed with status 4.*input_speed .* is unstable") as info:
         start(fmus, "gearbox", "unstable", parameters={"damping_stiffness_coefficient": 1e-7})
+    # What to change is named as the FMU's variables, not as the TOML file's keys.
+    assert "raise damping_stiffness_coefficient" in str(info.value)
+    assert "damping.stiffness_coefficient" not in str(info.value)
 
 
-@needs_stability_check
 def test_a_step_to_an_unstable_speed_is_discarded(tmp_path):
     # With b = 1e-7 s, 100 rad/s is stable (multiplier 0.9989) and 228.7 rad/s is not.
     low = dataclasses.replace(

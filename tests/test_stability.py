@@ -183,7 +183,7 @@ def test_low_damping_at_the_paper_speed_is_refused(paper_gearset):
     message = str(refused.value)
     assert "unstable" in message and "parametric" in message
     assert "228.666 rad/s" in message and "2183.6 rpm" in message and "1.25451" in message
-    for remedy in ("damping.stiffness_coefficient", "damping.mass_coefficient", "stiffness_max/stiffness_min"):
+    for remedy in ("damping.stiffness_coefficient", "damping.mass_coefficient", "mesh.sun_planet.stiffness_max/mesh.sun_planet.stiffness_min"):
         assert remedy in message
 
 

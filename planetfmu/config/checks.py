@@ -15,7 +15,16 @@ from typing import Any
 
 from ..errors import InputError
 
-__all__ = ["Problem", "is_finite_number", "number_problem", "require_finite", "require_positive", "RPM", "DEG"]
+__all__ = [
+    "Problem",
+    "is_finite_number",
+    "number_problem",
+    "require_finite",
+    "require_positive",
+    "require_input_speed",
+    "RPM",
+    "DEG",
+]
 
 DEG = math.pi / 180  # rad per degree
 RPM = 2 * math.pi / 60  # rad/s per rpm
@@ -74,9 +83,19 @@ def require_finite(name: str, value: Any) -> float:
     return float(value)
 
 
-def require_positive(name: str, value: Any) -> float:
-    """``value`` as a float, or :class:`InputError` if it is not a finite number > 0."""
+def require_positive(name: str, value: Any, unit: str = "") -> float:
+    """``value`` as a float, or :class:`InputError` if it is not a finite number > 0 (in ``unit``)."""
     problem = number_problem(name, value, positive=True)
     if problem:
-        raise InputError(f"{name} must be a finite number > 0, got {value!r}")
+        raise InputError(f"{name} must be a finite number > 0{' ' + unit if unit else ''}, got {value!r}")
     return float(value)
+
+
+def require_input_speed(value: Any) -> float:
+    """A sun speed (rad/s) as a float, or :class:`InputError` unless it is finite and >= 0."""
+    speed = require_finite("input_speed", value)
+    if speed < 0:
+        raise InputError(
+            f"input_speed must be >= 0 rad/s (the mesh phasing assumes forward rotation), got {value!r}"
+        )
+    return speed

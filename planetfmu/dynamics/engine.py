@@ -22,13 +22,13 @@ this module only moves the state and the clock on.  docs/model.md
 from __future__ import annotations
 
 import math
-import numbers
 from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..config import GearSet
+from ..config.checks import require_finite, require_input_speed, require_positive
 from ..errors import InputError
 from .channels import output_names
 from .mesh_schedule import MeshSchedule
@@ -577,8 +577,7 @@ class Engine:
         """
         if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
             raise InputError(f"intervals must be an integer >= 1, got {intervals!r}")
-        if not (duration > 0 and math.isfinite(duration)):
-            raise InputError(f"duration must be a finite number > 0 s, got {duration!r}")
+        require_positive("duration", duration, "s")
         self._hold_inputs(input_speed, input_torque)
         dyn, k, z = self._dyn, self._segment, self._z
         f = dyn.mesh_frequency
@@ -646,17 +645,12 @@ def _compensated_add(pair: tuple[float, float], increment: float) -> tuple[float
 
 
 def _check_finite(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise InputError(f"{name} must be a finite number, got {value!r}")
+    require_finite(name, value)
 
 
 def _check_inputs(speed, torque) -> None:
-    _check_finite("input_speed", speed)
-    _check_finite("input_torque", torque)
-    if speed < 0:
-        raise InputError(
-            f"input_speed must be >= 0 rad/s (the mesh phasing assumes forward rotation), got {speed!r}"
-        )
+    require_input_speed(speed)
+    require_finite("input_torque", torque)
 
 
 def _check_times(name: str, times, duration: float, *, strict: bool) -> np.ndarray:

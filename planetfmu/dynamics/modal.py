@@ -29,7 +29,7 @@ from .channels import ChannelLayout
 from .kinematics import carrier_speed as carrier_speed_of
 from .mesh_schedule import MeshSchedule
 from .model import StructuralModel
-from .stability import Stability, assess
+from .stability import Stability, UnstableOperatingPoint, assess
 
 __all__ = ["ReducedModel", "SpeedDynamics", "speed_stability"]
 
@@ -259,7 +259,7 @@ class SpeedDynamics:
         data = _CycleData(reduced, schedule, input_speed)
         # Refuse before anything else is built: nothing of an unstable speed is kept.
         if not data.stability.stable:
-            raise InputError(data.stability.message(reduced.gearset))
+            raise UnstableOperatingPoint(data.stability, reduced.gearset)
         self.stability = data.stability
         self.input_speed = input_speed
         self.carrier_speed = data.carrier_speed

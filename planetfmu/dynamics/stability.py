@@ -52,14 +52,14 @@ docs/stability.md explains how to read a chart.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from ..config import GearSet
-from ..config.checks import RPM
+from ..config.checks import RPM, require_input_speed
 from ..errors import InputError
 from .modes import Mode
 
@@ -71,6 +71,7 @@ __all__ = [
     "UNSTABLE_MULTIPLIER",
     "Stability",
     "StabilityChart",
+    "UnstableOperatingPoint",
     "Zone",
     "assess",
     "floquet_multipliers",
@@ -156,6 +157,28 @@ def floquet_multipliers(segment_matrices: Sequence[np.ndarray], durations: Seque
 
 
 # ----- the verdict at one operating point ------------------------------------------
+class UnstableOperatingPoint(InputError):
+    """The engine refused a speed whose free vibration does not decay.
+
+    Parameters
+    ----------
+    stability : Stability
+        The verdict, with the speed, multiplier and cause.
+    gearset : GearSet
+        The gear set it concerns.
+    """
+
+    def __init__(self, stability: "Stability", gearset: GearSet):
+        self.stability = stability
+        self.gearset = gearset
+        super().__init__(stability.message(gearset))
+
+    def describe(self, names: Callable[[str], str]) -> str:
+        """The message with each parameter named by ``names`` (e.g. FMU variable names)."""
+        return self.stability.message(self.gearset, names)
+
+
+
 @dataclass(frozen=True)
 class Stability:
     """Stability of the free vibration at one sun speed.
@@ -204,13 +227,16 @@ class Stability:
         """Sun speed (rpm)."""
         return self.input_speed / RPM
 
-    def message(self, gearset: GearSet) -> str:
+    def message(self, gearset: GearSet, names: Callable[[str], str] | None = None) -> str:
         """One line for a refused operating point: speed, multiplier, what to change.
 
         Parameters
         ----------
         gearset : GearSet
             The gear set assessed (for the parameter values quoted).
+        names : callable, optional
+            Maps a TOML-schema field (e.g. "damping.stiffness_coefficient") to
+            the name the reader knows it by (an FMU variable); default: as is.
 
         Returns
         -------
@@ -219,6 +245,8 @@ class Stability:
         """
         if self.stable:
             return ""
+        n = names or (lambda field: field)
+        mass, stiffness = n("damping.mass_coefficient"), n("damping.stiffness_coefficient")
         d = gearset.damping
         where = f"input_speed {self.input_speed:.6g} rad/s ({self.rpm:.6g} rpm)"
         if not math.isfinite(self.multiplier):
@@ -228,33 +256,35 @@ class Stability:
         if self.cause == "undamped":
             if d.mass_coefficient == 0 and d.stiffness_coefficient == 0:
                 return (
-                    f"{where}: the model is undamped (damping.mass_coefficient = damping.stiffness_coefficient = 0), "
+                    f"{where}: the model is undamped ({mass} = {stiffness} = 0), "
                     f"so no vibration decays (largest Floquet multiplier {rho}; it must be < 1 for a steady state): "
-                    "give damping.stiffness_coefficient or damping.mass_coefficient > 0"
+                    f"give {stiffness} or {mass} > 0"
                 )
             return (
                 f"{where}: the damping is too small for a steady state (the least damped mode has a damping "
                 f"ratio of {self.damping_ratio:.2g}, which must exceed {UNDAMPED_RATIO:g}; largest Floquet "
-                f"multiplier {rho}): raise damping.stiffness_coefficient (now {d.stiffness_coefficient:g} s) "
-                f"or damping.mass_coefficient (now {d.mass_coefficient:g} 1/s)"
+                f"multiplier {rho}): raise {stiffness} (now {d.stiffness_coefficient:g} s) "
+                f"or {mass} (now {d.mass_coefficient:g} 1/s)"
             )
         if self.cause == "softening":
             return (
                 f"{where} is unstable: it must stay below the centripetal softening limit, beyond which the "
                 f"effective stiffness K - Omega_c^2*K_Omega (carrier speed {self.carrier_speed:.6g} rad/s) is "
                 f"indefinite and a mode of a mesh segment grows at {self.segment_growth_rate:.3g} 1/s (largest "
-                f"Floquet multiplier {rho}): lower input_speed or stiffen the bearings (sun, ring, carrier and "
-                "planet bearing_stiffness)"
+                f"Floquet multiplier {rho}): lower input_speed or stiffen the bearings ("
+                + ", ".join(n(f"{body}.bearing_stiffness") for body in ("sun", "ring", "carrier", "planet"))
+                + ")"
             )
         ratios = ", ".join(
-            f"mesh.{name}.stiffness_max/stiffness_min = {getattr(gearset, name).stiffness_max / getattr(gearset, name).stiffness_min:.3g}"
+            f"{n(f'mesh.{name}.stiffness_max')}/{n(f'mesh.{name}.stiffness_min')} = "
+            f"{getattr(gearset, name).stiffness_max / getattr(gearset, name).stiffness_min:.3g}"
             for name in ("sun_planet", "ring_planet")
         )
         return (
             f"{where} is unstable: the mesh stiffness variation excites a parametric resonance, the free "
             f"vibration grows by the largest Floquet multiplier {rho} per mesh cycle ({self.mesh_frequency_hz:.6g} Hz), "
-            f"which must be < 1: raise damping.stiffness_coefficient (now {d.stiffness_coefficient:g} s) or "
-            f"damping.mass_coefficient (now {d.mass_coefficient:g} 1/s), move the speed out of the unstable "
+            f"which must be < 1: raise {stiffness} (now {d.stiffness_coefficient:g} s) or "
+            f"{mass} (now {d.mass_coefficient:g} 1/s), move the speed out of the unstable "
             f"zone ('planetfmu stability' charts them) or lower the stiffness ratio ({ratios})"
         )
 
@@ -610,8 +640,4 @@ def _progress(items, enabled: bool):
 
 
 def _check_speed(speed) -> None:
-    if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating, np.integer)) or not math.isfinite(speed):
-        raise InputError(f"input_speed must be a finite number, got {speed!r}")
-    if speed < 0:
-        raise InputError(f"input_speed must be >= 0 rad/s, got {speed!r}")
-
+    require_input_speed(speed)

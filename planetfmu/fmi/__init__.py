@@ -7,3 +7,9 @@
 The slaves themselves live in ``fmu_src/`` and only translate FMI variables
 into calls of this library (docs/fmu.md).
 """
+
+from pathlib import Path
+
+__all__ = ["DEFAULT_FMU_DIR"]
+
+DEFAULT_FMU_DIR = Path("build") / "fmus"  # where build-fmus writes and the masters look, relative to the working folder

@@ -31,11 +31,11 @@ from xml.etree import ElementTree as ET
 
 from ..config import GearSet, gearset_from_dict
 from ..errors import InputError
+from . import DEFAULT_FMU_DIR
 from .variables import CONFIG_FILE, DISPLAY_UNITS, UNITS, FmuDeclarations, config_json, declarations
 
 __all__ = ["FMU_SCRIPTS", "build_fmus", "build_fmu", "BuiltFmus", "DEFAULT_FMU_DIR"]
 
-DEFAULT_FMU_DIR = Path("build") / "fmus"
 FMU_SCRIPTS = {"PlanetaryGearbox": "planetary_gearbox.py", "RingSensor": "ring_sensor.py"}
 # What an FMU bundles: the library's layers up to its FMI interface, whole
 # subpackages; never the masters, reports or CLI (they need fmpy, matplotlib).

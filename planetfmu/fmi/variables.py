@@ -23,7 +23,6 @@ the built FMU from this data (:func:`declarations`).  docs/fmu.md lists them.
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 from collections.abc import Mapping
@@ -34,6 +33,7 @@ from typing import Any
 from ..config import Body, Damping, GearSet, Geometry, Mesh, Problem, Sensor, gearset_from_dict, gearset_to_dict
 from ..dynamics.channels import output_names
 from ..dynamics.kinematics import kinematics
+from ..dynamics.stability import UnstableOperatingPoint
 from ..errors import ConfigError
 
 __all__ = [
@@ -52,7 +52,9 @@ __all__ = [
     "FmuDeclarations",
     "declarations",
     "default_experiment",
-    "survive_hook_errors",
+    "output_names",
+    "fmu_name",
+    "fmu_message",
 ]
 
 CONFIG_FILE = "planetfmu_config.json"  # in the FMU's resources: the build-time config
@@ -349,6 +351,13 @@ def fmu_name(field: str | None) -> str | None:
     return f"{section.replace('.', '_')}_{key}"
 
 
+def fmu_message(error: Exception) -> str:
+    """The text of a library error for an FMU's log, parameters named as the FMU's variables."""
+    if isinstance(error, UnstableOperatingPoint):
+        return error.describe(fmu_name)
+    return str(error)
+
+
 def _validated(build):
     try:
         return build()
@@ -447,50 +456,3 @@ def register(slave, specs: list[VariableSpec], pythonfmu) -> None:
 def parameter_values(slave, specs: list[VariableSpec]) -> dict[str, Any]:
     """Current values of the parameters of ``specs`` on ``slave``."""
     return {spec.name: getattr(slave, spec.name) for spec in specs if spec.causality == "parameter"}
-
-
-
-# ----- pythonfmu 0.7 workaround ---------------------------------------------------
-
-# The Python methods pythonfmu's C++ wrapper calls on a slave.  When one raises,
-# the wrapper (PySlaveInstance::handle_py_exception) releases its references to
-# the slave, its class and its log queue, and fmi2FreeInstance releases them a
-# second time (~PySlaveInstance): one release too many.  Unguarded, a few dozen
-# failed initialisations in one process free the slave class while it is in
-# use, and the host crashes in the garbage collector.
-PYTHONFMU_HOOKS = (
-    "setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step", "terminate",
-    "get_real", "get_integer", "get_boolean", "get_string", "set_real", "set_integer", "set_boolean", "set_string",
-    "_get_fmu_state", "_set_fmu_state",
-)
-
-
-def survive_hook_errors(cls):
-    """Class decorator for a pythonfmu slave: an exception in a hook no longer corrupts the host.
-
-    Before an exception leaves a hook, the reference counts of the slave, its
-    class and its log queue are raised by one (``Py_IncRef``, no owner), which
-    the wrapper's extra release at fmi2FreeInstance takes back: the objects
-    are then freed exactly when they would have been without the error.  The
-    exception still reaches the host as fmi2Fatal, with the logged message.
-    Only the hooks the wrapper calls after instantiation are guarded
-    (:data:`PYTHONFMU_HOOKS`).
-    """
-    for name in PYTHONFMU_HOOKS:
-        setattr(cls, name, _balanced_on_error(getattr(cls, name)))
-    return cls
-
-
-def _balanced_on_error(method):
-    @functools.wraps(method)
-    def hook(self, *args, **kwargs):
-        try:
-            return method(self, *args, **kwargs)
-        except BaseException:
-            import ctypes
-
-            for obj in (type(self), self, self.log_queue):
-                ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
-            raise
-
-    return hook

@@ -23,6 +23,7 @@ from ..config import GearSet
 from ..config.checks import require_positive
 from ..dynamics.channels import ChannelLayout
 from ..dynamics.engine import START_STATES, Engine
+from .defaults import DEFAULT_REVOLUTIONS, DEFAULT_SAMPLE_RATE
 from .record import Record
 from ..errors import InputError
 from .inputs import InputSchedule
@@ -38,8 +39,6 @@ __all__ = [
     "DEFAULT_SAMPLE_RATE",
 ]
 
-DEFAULT_REVOLUTIONS = 16.0
-DEFAULT_SAMPLE_RATE = 50e3  # Hz, the paper's
 _CHUNK_SAMPLES = 8192
 
 

@@ -27,13 +27,12 @@ goes on exactly as if the call had not been made.
 from __future__ import annotations
 
 import math
-import numbers
 from collections import deque
 
 import numpy as np
 
 from ..config import GearSet
-from ..config.checks import require_finite
+from ..config.checks import require_finite, require_positive
 from ..dynamics.engine import Engine
 from ..dynamics.kinematics import carrier_speed, kinematics
 from ..errors import InputError
@@ -253,8 +252,4 @@ class GearboxStream:
 
 def _check_step(step_size) -> float:
     """``step_size`` (s) as a float, or InputError unless it is a finite number > 0."""
-    if isinstance(step_size, bool) or not isinstance(step_size, numbers.Real) or not (
-        math.isfinite(step_size) and step_size > 0
-    ):
-        raise InputError(f"step size must be a finite number > 0 s, got {step_size!r}")
-    return float(step_size)
+    return require_positive("step size", step_size, "s")
