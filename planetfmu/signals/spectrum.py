@@ -3,8 +3,11 @@
 The spectrum is taken over a whole number of carrier revolutions (to the
 nearest sample), so that the frequency resolution is f_c/revolutions and every
 line k*f_mesh + m*f_c = (k*Zr + m)*f_c falls on a bin, to within the rounding
-of the record to whole samples (1e-6 of a bin for the paper's run).  A Hann window, corrected for its coherent
-gain, makes a sinusoid of amplitude A show a peak of A.
+of the revolutions to whole samples: line j = (k*Zr + m)*revolutions sits up
+to j/(2*count) bins off its bin, count being the samples analysed (0.02 bins
+at 3000 Hz in the paper's 16-revolution run, which leaves a leakage floor
+about 70 dB down with the Hann window).  A Hann window, corrected for its
+coherent gain, makes a sinusoid of amplitude A show a peak of A.
 
 Which lines a fixed transducer sees (docs/model.md, 'Sidebands'):
 
@@ -74,7 +77,9 @@ def amplitude_spectrum(signal, sample_rate: float, carrier_frequency: float) -> 
     x = np.asarray(signal, dtype=float)
     if not carrier_frequency > 0:
         raise InputError(f"carrier_frequency must be > 0 Hz, got {carrier_frequency!r}")
-    revolutions = int(math.floor(x.size * carrier_frequency / sample_rate + 1e-9))
+    # A record of R revolutions holds round(R*fs/f_c) samples, up to half a
+    # sample short of R exact revolutions: count that as R, not R - 1.
+    revolutions = int(math.floor((x.size + 0.5) * carrier_frequency / sample_rate + 1e-9))
     if revolutions < 1:
         raise InputError(
             f"the record ({x.size} samples at {sample_rate:g} Hz) is shorter than one carrier revolution"
