@@ -57,11 +57,12 @@ def bdf_run(gearset: GearSet, span: float, sample_rate: float):
     dyn = engine.dynamics(gearset.operation.input_speed)
     torque = gearset.operation.input_torque
     schedule = engine.schedule
-    damping = engine._damping + dyn.carrier_speed * engine._gyro
-    matrices = [engine._state_matrix(k, dyn.carrier_speed, damping)[0] for k in schedule.segment_stiffness]
+    reduced = engine.reduced  # the same reduced equations the engine integrates
+    damping = reduced._damping + dyn.carrier_speed * reduced._gyro
+    matrices = [reduced.state_matrix(k, dyn.carrier_speed, damping)[0] for k in schedule.segment_stiffness]
     nr = engine.state_size // 2
     force = np.zeros(engine.state_size)
-    force[nr:] = engine._mass_inv @ engine._load * torque
+    force[nr:] = reduced._mass_inv @ reduced._load * torque
     phase0 = engine.phase
     f_mesh = dyn.mesh_frequency
 
@@ -81,7 +82,7 @@ def bdf_run(gearset: GearSet, span: float, sample_rate: float):
         rhs, (0.0, times[-1]), x0, method="BDF", rtol=1e-6, atol=1e-12, jac=jac, t_eval=times
     )
     wall = time.perf_counter() - start
-    ring_y = [(engine._output_map(schedule.segment_stiffness[segment(t)], matrices[segment(t)])) for t in times]
+    ring_y = [(reduced.output_map(schedule.segment_stiffness[segment(t)], matrices[segment(t)])) for t in times]
     acc = np.array([H[1] @ x + h[1] * torque for (H, h), x in zip(ring_y, solution.y.T)])
     exact = Engine(gearset).advance(times[-1], sample_times=times).values[:, 1]
     error = float(np.sqrt(np.mean((acc - exact) ** 2) / np.mean(exact**2)))

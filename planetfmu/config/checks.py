@@ -58,6 +58,8 @@ class Problem(str):
 
 def is_finite_number(value: Any) -> bool:
     """True for a real, finite number that is not a bool."""
+    if type(value) is float or type(value) is int:  # the per-step case: skip the slow ABC check
+        return math.isfinite(value)
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
