@@ -1,0 +1,37 @@
+"""The benchmark scripts keep running (their figures are for `make bench`, not asserted here).
+
+Each runs on a short span and must end with its JSON line; the engine
+benchmark's BDF run is a second, independent integration of the same
+equations, so its agreement with the engine is checked too.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def run_benchmark(script: str, *options: str) -> dict:
+    result = subprocess.run(
+        [sys.executable, str(BENCHMARKS / script), *options], capture_output=True, text=True, timeout=300, check=True
+    )
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_engine_benchmark_runs_and_bdf_agrees():
+    figures = run_benchmark("engine.py", "--repeats", "1", "--bdf-span", "0.001")
+    # scipy's BDF at rtol 1e-6 against the exact engine: agreement to its own tolerance.
+    assert figures["bdf_relative_rms_error"] < 1e-4
+    assert figures["realtime_factor"] > 0 and figures["speedup_vs_bdf"] > 0
+
+
+@pytest.mark.parametrize("script, options", [("startup.py", ("--repeats", "1")), ("cosim.py", ("--revolutions", "0.1"))])
+def test_benchmark_runs(script, options):
+    figures = run_benchmark(script, *options)
+    assert figures and all(isinstance(value, (int, float, str)) for value in figures.values())
