@@ -3,7 +3,7 @@
 The defaults are the paper's Table 1 (Graja et al. 2019) wherever the paper
 gives a value.  Quantities the paper does not state (mesh stiffness, inertias,
 damping, contact ratio) have defaults chosen from gear engineering practice;
-each is documented where it is defined and summarised in the README.
+each is documented where it is defined and summarised in docs/model.md, 'Assumptions'.
 
 All fields are SI: lengths in m, angles in rad, masses in kg, stiffness in N/m,
 speeds in rad/s, torques in N*m.  The TOML file uses the units named in its

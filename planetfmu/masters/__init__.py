@@ -1,9 +1,9 @@
 """Co-simulation masters: the FMU chain (gearbox, then sensor) under three engines.
 
-Each master module offers ``iter_run(gearset, **options)`` (the record in
-chunks) and ``run(gearset, **options)`` (the whole
-:class:`~planetfmu.runs.record.Record`), with the options of
-:func:`planetfmu.runs.batch.iter_simulation`:
+Each master module offers ``iter_run(gearset, **options)``, the
+:class:`~planetfmu.runs.record.Record` in chunks, with the options of
+:func:`planetfmu.runs.batch.iter_simulation`; :func:`cosimulate` joins the
+chunks of any of them:
 
 * :mod:`.fmpy_master`: fmpy's ``FMU2Slave``, Gauss-Seidel (the reference);
 * :mod:`.libcosim_master`: the Open Simulation Platform's libcosim, Jacobi;

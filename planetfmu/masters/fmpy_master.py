@@ -34,26 +34,12 @@ from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
 from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 
-__all__ = ["run", "iter_run"]
+__all__ = ["iter_run"]
 
 
 def _parameters(specs) -> dict:
     return {spec.name: spec.start for spec in specs if spec.causality == "parameter"}
 
-
-def run(gearset: GearSet, **options) -> Record:
-    """Run the FMU chain and return the whole record; options of :func:`iter_run`.
-
-    Returns
-    -------
-    Record
-
-    Raises
-    ------
-    InputError, FmuError
-        See :func:`iter_run`.
-    """
-    return Record.concatenate(list(iter_run(gearset, **options)))
 
 
 def iter_run(

@@ -38,7 +38,7 @@ from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progre
 from ..fmi.system_files import check_nanosecond_step, osp_structure
 from . import record_from_outputs
 
-__all__ = ["run", "iter_run", "libcosim_available"]
+__all__ = ["iter_run", "libcosim_available"]
 
 
 def libcosim_available() -> bool:
@@ -192,7 +192,3 @@ def iter_run(
         # (a traceback of a failed run keeps that frame alive).
         del execution, observer, override
 
-
-def run(gearset: GearSet, **options) -> Record:
-    """Run the chain under libcosim and return the whole record; options of :func:`iter_run`."""
-    return Record.concatenate(list(iter_run(gearset, **options)))

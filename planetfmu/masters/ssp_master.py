@@ -58,20 +58,6 @@ __all__ = ["iter_run", "run", "simulate_ssp_fmpy"]
 _COMPONENTS = ("gearbox", "sensor")  # the component names of the SSD, also fmpy's instance names
 
 
-def run(gearset: GearSet, **options) -> Record:
-    """Run the chain with fmpy's SSP runner and return the whole record; options of :func:`iter_run`.
-
-    Returns
-    -------
-    Record
-
-    Raises
-    ------
-    InputError, FmuError
-        See :func:`iter_run`.
-    """
-    return Record.concatenate(list(iter_run(gearset, **options)))
-
 
 def iter_run(
     gearset: GearSet,
