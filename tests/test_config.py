@@ -125,6 +125,8 @@ def test_round_trip_through_schema_dict(paper_gearset):
         ({"ring": {"torsional_stiffness": float("inf")}}, "ring.torsional_stiffness must be a finite number"),
         ({"operation": {"input_speed_rpm": -10}}, "input_speed_rpm must be >= 0"),
         ({"sensor": {"window": "hamming"}}, "sensor.window must be one of"),
+        # beta > 1 would make the hann window alpha*(1 - beta*(1 - cos)/2) negative where the planet is farthest.
+        ({"sensor": {"window": "hann", "hann_beta": 1.5}}, "sensor.hann_beta must be <= 1, got 1.5"),
         ({"gearset": {"sun_teeth": 39.5}}, "gearset.sun_teeth must be an integer"),
         ({"damping": {"mass_coefficient": "x"}}, "damping.mass_coefficient must be a number"),
         ({"gearset": {"teeth": 3}}, "unknown key 'teeth' in [gearset]"),
