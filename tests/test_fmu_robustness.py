@@ -578,3 +578,42 @@ def test_repeated_runs_are_bit_identical(fmus, tmp_path):
     second = cosimulate(GearSet(), fmu_dir=folder, duration=0.004, coupling="per-planet")
     for name, column in first.columns().items():
         assert np.array_equal(column, second.columns()[name]), name
+
+
+BAD_STATE_BLOBS = """
+import sys
+from planetfmu.errors import FmuError
+from planetfmu.masters.fmu_instance import FmuInstance
+
+for k in range(40):
+    instance = FmuInstance(sys.argv[1], "blob", unzipped=sys.argv[2])
+    try:
+        instance.call(instance.fmu.setupExperiment, None, 0.0)
+        instance.call(instance.fmu.enterInitializationMode)
+        instance.call(instance.fmu.exitInitializationMode)
+        state = instance.call(instance.fmu.deSerializeFMUstate, b"not a state" if k % 2 else b"[1, 2]")
+        try:
+            instance.call(instance.fmu.setFMUstate, state)
+        except FmuError as error:
+            message = str(error)
+        else:
+            raise AssertionError("an unreadable state was restored")
+    finally:
+        instance.close()
+print(message)
+"""
+
+
+@pytest.mark.parametrize("kind", ["gearbox", "sensor"])
+def test_unreadable_serialised_states_are_refused_without_crashing_the_host(fmus, kind):
+    # pythonfmu calls the deserialiser on the class, outside the guarded hooks:
+    # an exception there was released twice like any other, and a few bad blobs
+    # crashed the host.  Now the blob is refused when it is set, with the reason.
+    import subprocess
+    import sys
+
+    path, unzipped = fmus[kind]
+    run = subprocess.run([sys.executable, "-c", BAD_STATE_BLOBS, str(path), str(unzipped)],
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "cannot restore the FMU state: not a serialised state" in run.stdout

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 
-__all__ = ["PYTHONFMU_HOOKS", "survive_hook_errors"]
+__all__ = ["PYTHONFMU_HOOKS", "UNREADABLE_STATE", "survive_hook_errors"]
 
 # The Python methods pythonfmu's C++ wrapper calls on a slave.  When one raises,
 # the wrapper (PySlaveInstance::handle_py_exception) releases its references to
@@ -21,6 +21,10 @@ PYTHONFMU_HOOKS = (
     "get_real", "get_integer", "get_boolean", "get_string", "set_real", "set_integer", "set_boolean", "set_string",
     "_get_fmu_state", "_set_fmu_state",
 )
+# The wrapper calls the state (de)serialisers on the class, where no instance is
+# at hand to balance: they must never raise.  An unreadable blob becomes this
+# marker, which the (guarded) _set_fmu_state then refuses with a message.
+UNREADABLE_STATE = "_planetfmu_unreadable_fmu_state"
 
 
 def survive_hook_errors(cls):
@@ -32,11 +36,48 @@ def survive_hook_errors(cls):
     are then freed exactly when they would have been without the error.  The
     exception still reaches the host as fmi2Fatal, with the logged message.
     Only the hooks the wrapper calls after instantiation are guarded
-    (:data:`PYTHONFMU_HOOKS`).
+    (:data:`PYTHONFMU_HOOKS`); the state deserialiser, which the wrapper calls
+    on the class, turns an unreadable blob into a state that
+    ``_set_fmu_state`` refuses (logged) instead of raising.
+
+    The balance assumes the host calls fmi2FreeInstance after fmi2Fatal, as
+    fmpy, libcosim and the project's C host do (FMI 2.0 itself allows no
+    further call after fmi2Fatal); a host that never frees the instance keeps
+    its memory, as it would without the error.
     """
+    cls._fmu_state_from_bytes = staticmethod(_tolerant_deserialiser(cls._fmu_state_from_bytes))
+    cls._set_fmu_state = _refusing_unreadable(cls._set_fmu_state)
     for name in PYTHONFMU_HOOKS:
         setattr(cls, name, _balanced_on_error(getattr(cls, name)))
     return cls
+
+
+def _tolerant_deserialiser(deserialise):
+    @functools.wraps(deserialise)
+    def from_bytes(blob):
+        try:
+            state = deserialise(blob)
+            if not isinstance(state, dict):
+                raise TypeError(f"a state is a JSON object, got {type(state).__name__}")
+            return state
+        except Exception as error:  # noqa: BLE001 - nothing may leave: the caller cannot balance it
+            return {UNREADABLE_STATE: f"{type(error).__name__}: {error}"}
+
+    return from_bytes
+
+
+def _refusing_unreadable(set_state):
+    @functools.wraps(set_state)
+    def hook(self, state):
+        if isinstance(state, dict) and UNREADABLE_STATE in state:
+            from pythonfmu.enums import Fmi2Status
+
+            reason = f"{type(self).__name__}: cannot restore the FMU state: not a serialised state ({state[UNREADABLE_STATE]})"
+            self.log(reason, Fmi2Status.error)
+            raise ValueError(reason)
+        return set_state(self, state)
+
+    return hook
 
 
 def _balanced_on_error(method):
