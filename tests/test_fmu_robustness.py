@@ -617,3 +617,17 @@ def test_unreadable_serialised_states_are_refused_without_crashing_the_host(fmus
                          capture_output=True, text=True, timeout=120, check=False)
     assert run.returncode == 0, run.stderr[-2000:]
     assert "cannot restore the FMU state: not a serialised state" in run.stdout
+
+
+@pytest.mark.parametrize(
+    "parameter, remedy",
+    [("planet_bearing_stiffness", "give planet_bearing_stiffness > 0"), ("ring_torsional_stiffness", "give ring_torsional_stiffness > 0")],
+)
+def test_a_free_motion_is_refused_in_the_fmus_own_names(fmus, parameter, remedy):
+    # Planets on no bearing translate freely; a ring with no torsional support
+    # lets the input torque drive a free rotation.  The FMU names what to change
+    # as its own variables, not as the TOML file's keys.
+    with pytest.raises(FmuError, match="status 4") as refused:
+        start(fmus, "gearbox", "free", parameters={parameter: 0.0})
+    assert remedy in str(refused.value)
+    assert parameter.replace("_", ".", 1) not in str(refused.value)

@@ -31,29 +31,36 @@ RPM = 2 * math.pi / 60  # rad/s per rpm
 
 
 class Problem(str):
-    """One rule broken by one field: a readable sentence that starts with the field's name.
+    """One broken rule: a readable sentence that names the fields it concerns.
 
     Parameters
     ----------
     field : str or None
-        Dotted name of the field in the TOML schema (e.g. ``"sun.mass"``), or
-        None for a rule that ties several fields together.
+        Dotted name of the field in the TOML schema that starts the sentence
+        (e.g. ``"sun.mass"``), or None for a rule that ties several together.
     rule : str
-        The rest of the sentence (e.g. ``"must be > 0, got -1.0"``).
+        The rest of the sentence (e.g. ``"must be > 0, got -1.0"``); ``{0}``,
+        ``{1}``, ... stand for the fields of ``mentions``.
+    mentions : sequence of str
+        Further fields the sentence names (schema names), e.g. the
+        parameters that would remove a problem.
     """
 
     field: str | None
     rule: str
+    mentions: tuple[str, ...]
 
-    def __new__(cls, field: str | None, rule: str):
-        problem = super().__new__(cls, f"{field} {rule}" if field else rule)
-        problem.field = field
-        problem.rule = rule
+    def __new__(cls, field: str | None, rule: str, mentions=()):
+        mentions = tuple(mentions)
+        text = rule.format(*mentions)
+        problem = super().__new__(cls, f"{field} {text}" if field else text)
+        problem.field, problem.rule, problem.mentions = field, rule, mentions
         return problem
 
     def renamed(self, names) -> str:
-        """The sentence with the field named by ``names`` (a callable from schema name to another name)."""
-        return f"{names(self.field)} {self.rule}" if self.field else self.rule
+        """The sentence with every field named by ``names`` (a callable from schema name to another name)."""
+        text = self.rule.format(*(names(m) for m in self.mentions))
+        return f"{names(self.field)} {text}" if self.field else text
 
 
 def is_finite_number(value: Any) -> bool:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import GearSet
+from ..config import GearSet, Problem
 
 __all__ = ["StructuralModel", "StiffnessTerm", "CENTRAL_BODIES", "NULL_TOLERANCE"]
 
@@ -202,7 +202,7 @@ class StructuralModel:
 
         Returns
         -------
-        list of str
+        list of Problem
             One sentence per problem naming what moves and the parameter(s)
             that, given a value > 0, remove the motion; empty if none.
         """
@@ -226,17 +226,18 @@ class StructuralModel:
                 removes_drive.append(name)
         if translating.shape[1]:
             if full:
-                remedy = f"give {_either(full)} > 0"
+                remedy, names = f"give {_either(len(full))} > 0", full
             elif partial:
-                remedy = f"give several of {_either(partial, 'and')} > 0 (each removes only part of it)"
+                remedy, names = f"give several of {_either(len(partial), 'and')} > 0 (each removes only part of it)", partial
             else:
-                remedy = "support the moving bodies"
-            problems.append(f"the gear set can translate freely ({self._describe(translating)}): {remedy}")
+                remedy, names = "support the moving bodies", []
+            what = self._describe(translating).replace("{", "{{").replace("}", "}}")
+            problems.append(Problem(None, f"the gear set can translate freely ({what}): {remedy}", names))
         if driven:
-            remedy = f"give {_either(removes_drive)} > 0" if removes_drive else "support the gear set against rotation"
+            remedy = f"give {_either(len(removes_drive))} > 0" if removes_drive else "support the gear set against rotation"
             if "ring.torsional_stiffness" in removes_drive:
                 remedy += " (only the sun and carrier may turn freely)"
-            problems.append(f"the input torque drives a free rotation (nothing reacts it): {remedy}")
+            problems.append(Problem(None, f"the input torque drives a free rotation (nothing reacts it): {remedy}", removes_drive))
         return problems
 
     def _free_defects(self, free: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -388,8 +389,9 @@ def _null_space(rows: np.ndarray, n: int) -> np.ndarray:
     return vt[rank:].T
 
 
-def _either(names: list[str], word: str = "or") -> str:
-    """'a', 'a or b', 'a, b or c'."""
-    if len(names) == 1:
+def _either(count: int, word: str = "or") -> str:
+    """A template naming ``count`` fields: '{0}', '{0} or {1}', '{0}, {1} or {2}'."""
+    names = [f"{{{i}}}" for i in range(count)]
+    if count == 1:
         return names[0]
     return ", ".join(names[:-1]) + f" {word} " + names[-1]

@@ -355,6 +355,8 @@ def fmu_message(error: Exception) -> str:
     """The text of a library error for an FMU's log, parameters named as the FMU's variables."""
     if isinstance(error, UnstableOperatingPoint):
         return error.describe(fmu_name)
+    if isinstance(error, ConfigError):
+        return str(ConfigError([p.renamed(fmu_name) if isinstance(p, Problem) else p for p in error.problems]))
     return str(error)
 
 
