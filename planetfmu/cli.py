@@ -23,7 +23,7 @@ from .errors import ConfigError, FmuError, InputError
 from .fmi import DEFAULT_FMU_DIR
 from .masters import MASTERS
 from .runs.defaults import DEFAULT_SAMPLE_RATE
-from .signals.sensor import COUPLINGS
+from .signals.couplings import COUPLINGS
 
 __all__ = ["main", "main_exit"]
 

@@ -351,3 +351,22 @@ def test_supported_sun_has_no_free_rotation(paper_gearset):
     held = _replace_body(paper_gearset, "sun", torsional_stiffness=1e9)
     engine = Engine(held)
     assert engine.rigid_modes == 0 and engine.basis.shape == (21, 21)
+
+
+@pytest.mark.parametrize(
+    "arguments, fragment",
+    [
+        (dict(input_speed=True), "input_speed must be a finite number"),
+        (dict(input_speed="228.67"), "input_speed must be a finite number"),
+        (dict(input_torque="abc"), "input_torque must be a finite number"),
+        (dict(sample_times=["a", "b"]), "sample_times must be an array of numbers"),
+    ],
+)
+def test_advance_refuses_values_that_are_not_numbers(paper_gearset, arguments, fragment):
+    # A bool or a string is not a speed: refused as step() refuses it, not
+    # converted by float(), and the engine is unchanged.
+    engine = Engine(paper_gearset)
+    before = engine.get_state()
+    with pytest.raises(InputError, match=fragment):
+        engine.advance(1e-4, **arguments)
+    assert engine.get_state() == before

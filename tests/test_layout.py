@@ -91,3 +91,24 @@ def test_fmus_bundle_whole_layers_up_to_fmi(built_gearbox):
     for layer in ("config", "dynamics", "signals", "runs", "fmi"):
         for source in (PACKAGE / layer).glob("*.py"):
             assert any(n.endswith(f"/{layer}/{source.name}") for n in names), f"{layer}/{source.name}"
+
+
+def test_every_public_name_exists():
+    # A stale __all__ entry breaks `from module import *` and the docs it feeds.
+    import importlib
+
+    missing = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        module = importlib.import_module(name)
+        missing += [f"{name}.{entry}" for entry in getattr(module, "__all__", ()) if not hasattr(module, entry)]
+    assert not missing, missing
+
+
+def test_the_command_line_starts_without_numpy_or_scipy():
+    # `planetfmu info` is a start-up-time command: it needs only the config
+    # and kinematics (benchmarks/startup.py measures it).
+    code = "import sys, planetfmu.cli; print(sorted(m for m in ('numpy', 'scipy') if m in sys.modules))"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"

@@ -390,9 +390,10 @@ class Engine:
         _check_finite("duration", duration)
         if duration < 0:
             raise InputError(f"duration must be >= 0 s, got {duration!r}")
-        speed = self._speed if input_speed is None else float(input_speed)
-        torque = self._torque if input_torque is None else float(input_torque)
-        _check_inputs(speed, torque)
+        speed = self._speed if input_speed is None else input_speed
+        torque = self._torque if input_torque is None else input_torque
+        _check_inputs(speed, torque)  # on the values as given: True or "228.7" are no speeds
+        speed, torque = float(speed), float(torque)
         if sample_times is not None and mean_edges is not None:
             raise InputError("give either sample_times or mean_edges, not both")
         # Every argument is checked before the inputs change, so a refused call
@@ -654,7 +655,10 @@ def _check_inputs(speed, torque) -> None:
 
 
 def _check_times(name: str, times, duration: float, *, strict: bool) -> np.ndarray:
-    t = np.asarray(times, dtype=float).ravel()
+    try:
+        t = np.asarray(times, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be an array of numbers (s), got {times!r}") from None
     if t.size == 0 or (strict and t.size < 2):
         raise InputError(f"{name} must hold at least {2 if strict else 1} value(s)")
     if not np.all(np.isfinite(t)):

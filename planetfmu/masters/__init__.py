@@ -12,7 +12,7 @@ chunks of any of them:
 :func:`cosimulate` and :func:`iter_cosimulation` pick one by name from
 :data:`MASTERS`.  Each master reads the acquisition delay from the gearbox FMU,
 aligns its record to the batch record's time convention (docs/time.md) and
-builds it with :func:`record_from_outputs`, so all of them compare column by
+builds it with :func:`.records.record_from_outputs`, so all of them compare column by
 column with ``planetfmu simulate`` (the SSP master without anti-aliasing from
 the second sample on: fmpy's runner never shows the first).
 fmpy and libcosimpy are imported only when a master runs.
@@ -21,16 +21,16 @@ fmpy and libcosimpy are imported only when a master runs.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Iterator, Mapping
-
-import numpy as np
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 from ..config import GearSet
-from ..dynamics.channels import ChannelLayout
 from ..errors import InputError
-from ..runs.record import Record
 
-__all__ = ["MASTERS", "cosimulate", "iter_cosimulation", "record_from_outputs"]
+if TYPE_CHECKING:  # the record module loads numpy; the CLI reads MASTERS without it
+    from ..runs.record import Record
+
+__all__ = ["MASTERS", "cosimulate", "iter_cosimulation"]
 
 MASTERS = ("fmpy", "libcosim", "ssp")  # the names cosimulate() and the CLI accept
 _MODULES = {"fmpy": "fmpy_master", "libcosim": "libcosim_master", "ssp": "ssp_master"}
@@ -78,47 +78,6 @@ def cosimulate(gearset: GearSet, *, master: str = "fmpy", **options) -> Record:
     InputError, FmuError
         See :func:`iter_cosimulation` and the master's ``iter_run``.
     """
+    from ..runs.record import Record
+
     return Record.concatenate(list(iter_cosimulation(gearset, master=master, **options)))
-
-
-def record_from_outputs(outputs: Mapping[str, np.ndarray], planets: int, index: np.ndarray, sample_rate: float,
-                        speeds: np.ndarray, torques: np.ndarray) -> Record:
-    """The record of samples ``index`` from FMU output columns named as the FMUs name them.
-
-    Every master builds its record here, by name, from the gearbox outputs
-    ``carrier_angle`` and the engine channels
-    (:class:`~planetfmu.dynamics.channels.ChannelLayout` names) and the sensor
-    outputs ``signal`` and ``mf_1..mf_N``, already aligned to the samples.
-
-    Parameters
-    ----------
-    outputs : mapping of str to ndarray (K,)
-        The columns by FMU variable name (more may be present).
-    planets : int
-        N.
-    index : ndarray of int (K,)
-        Sample numbers k; the time is k/``sample_rate``.
-    sample_rate : float
-        fs (Hz).
-    speeds, torques : ndarray
-        The sampled inputs of the whole run (rad/s, N*m), indexed by ``index``.
-
-    Returns
-    -------
-    Record
-
-    Raises
-    ------
-    KeyError
-        If a column is missing.
-    """
-    layout = ChannelLayout(planets)
-    return Record.from_channels(
-        index / sample_rate,
-        outputs["carrier_angle"],
-        np.column_stack([outputs[name] for name in layout.names]),
-        np.column_stack([outputs[f"mf_{i}"] for i in range(1, planets + 1)]),
-        outputs["signal"],
-        speeds[index],
-        torques[index],
-    )

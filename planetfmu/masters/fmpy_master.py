@@ -27,7 +27,7 @@ import numpy as np
 from ..config import GearSet
 from ..dynamics.channels import ChannelLayout
 from ..signals.sensor import sensor_connections
-from . import record_from_outputs
+from .records import record_from_outputs
 from .fmu_instance import FmuInstance
 from ..fmi.variables import gearbox_variables, sensor_variables, WINDOW_CODES
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus

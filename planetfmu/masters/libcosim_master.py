@@ -36,7 +36,7 @@ from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
 from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 from ..fmi.system_files import check_nanosecond_step, osp_structure
-from . import record_from_outputs
+from .records import record_from_outputs
 
 __all__ = ["iter_run", "libcosim_available"]
 

@@ -1,8 +1,8 @@
 """fmpy's SSP runner on the chain's SSP package: the third master.
 
-:func:`iter_run` and :func:`run` build the chain's SSP package with
+:func:`iter_run` builds the chain's SSP package with
 :func:`planetfmu.fmi.system_files.write_system_files` in a private folder,
-run it with fmpy's ``simulate_ssp`` and return the same
+runs it with fmpy's ``simulate_ssp`` and yields the same
 :class:`~planetfmu.runs.record.Record` as the other masters.
 :func:`simulate_ssp_fmpy` runs any SSP package and returns fmpy's raw table.
 
@@ -50,10 +50,10 @@ from ..fmi.system_files import write_system_files
 from ..runs.batch import DEFAULT_SAMPLE_RATE, prepare_run
 from ..runs.inputs import InputSchedule
 from ..runs.record import Record
-from . import record_from_outputs
+from .records import record_from_outputs
 from .fmu_instance import FmuInstance, collected_log
 
-__all__ = ["iter_run", "run", "simulate_ssp_fmpy"]
+__all__ = ["iter_run", "simulate_ssp_fmpy"]
 
 _COMPONENTS = ("gearbox", "sensor")  # the component names of the SSD, also fmpy's instance names
 
