@@ -23,7 +23,7 @@ import math
 import numpy as np
 import pytest
 
-from planetfmu.config import RPM, Body, Damping, Mesh
+from planetfmu.config import RPM, Body, Damping, Mesh, Operation
 from planetfmu.dynamics.engine import Engine
 from planetfmu.dynamics.kinematics import kinematics
 from planetfmu.dynamics.mesh_schedule import MeshSchedule
@@ -381,3 +381,20 @@ def test_ring_support_of_1e20_runs(paper_gearset):
     # structure, not the stiffness scale, and the free vibration is stable.
     gs = dataclasses.replace(paper_gearset, ring=Body(mass=2.94, torsional_stiffness=1e20))
     assert stability_margin(gs).stable
+
+
+def test_a_refused_speed_is_refused_again_without_a_new_decomposition(paper_gearset, monkeypatch):
+    # A master may retry an unstable speed every step: the verdict is kept.
+    import planetfmu.dynamics.engine as engine_module
+
+    gs = dataclasses.replace(
+        paper_gearset, damping=Damping(stiffness_coefficient=1e-7), operation=Operation(input_speed=100.0)
+    )
+    engine = Engine(gs)
+    with pytest.raises(InputError, match="unstable") as first:
+        engine.step(2e-5, 228.666, 150.0)
+    built = []
+    monkeypatch.setattr(engine_module, "SpeedDynamics", lambda *args: built.append(args))
+    with pytest.raises(InputError, match="unstable") as again:
+        engine.step(2e-5, 228.666, 150.0)
+    assert built == [] and str(again.value) == str(first.value)

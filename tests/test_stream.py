@@ -153,11 +153,11 @@ def test_bad_start_time_is_refused():
 def test_state_restores_bit_for_bit_through_json(antialias):
     stream = GearboxStream(GearSet(), antialias=antialias, start_time=1.0)
     _run(stream, 10)
-    saved = json.loads(_state(stream))
+    saved, saved_time = json.loads(_state(stream)), stream.time
     reference = _run(stream, 30)
     fresh = GearboxStream(GearSet(), antialias=antialias)
     fresh.set_state(saved)
-    assert fresh.time == 1.0 + 10 * H or fresh.time == pytest.approx(1.0 + 10 * H, rel=1e-15)
+    assert fresh.time == saved_time
     assert _run(fresh, 30) == reference
     before = GearboxStream(GearSet(), antialias=antialias)
     before.set_state(json.loads(_state(GearboxStream(GearSet(), antialias=antialias))))  # saved before any step
@@ -171,6 +171,11 @@ def test_a_bad_state_is_refused_and_changes_nothing():
     state = json.loads(before)
     state["fir"]["pending"] = [row[:-1] for row in state["fir"]["pending"]]  # one channel short
     with pytest.raises(InputError, match="pending"):
+        stream.set_state(state)
+    assert _state(stream) == before
+    state = json.loads(before)
+    state["history"] = state["history"][1:]  # a short delay line would shift every reported angle
+    with pytest.raises(InputError, match="history"):
         stream.set_state(state)
     assert _state(stream) == before
 

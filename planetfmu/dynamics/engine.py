@@ -33,6 +33,7 @@ from ..errors import InputError
 from .channels import output_names
 from .mesh_schedule import MeshSchedule
 from .modal import ReducedModel, SpeedDynamics
+from .stability import UnstableOperatingPoint
 from .model import StructuralModel
 
 __all__ = ["Engine", "Samples", "START_STATES", "output_names"]
@@ -121,6 +122,7 @@ class Engine:
         self.output_names = self.reduced.output_names
         self.rigid_modes = self.reduced.rigid_modes
         self._cache: OrderedDict[float, SpeedDynamics] = OrderedDict()
+        self._refused: dict[float, UnstableOperatingPoint] = {}  # recent speeds the stability check refused
         speed = gearset.operation.input_speed if input_speed is None else input_speed
         torque = gearset.operation.input_torque if input_torque is None else input_torque
         _check_inputs(speed, torque)
@@ -147,12 +149,21 @@ class Engine:
         Raises
         ------
         InputError
-            If the free vibration does not decay at this speed; the cache is
-            then left as it was.
+            If the free vibration does not decay at this speed; the cache of
+            modal data is then left as it was.
         """
         dyn = self._cache.get(input_speed)
         if dyn is None:
-            dyn = SpeedDynamics(self.reduced, self.schedule, input_speed)
+            refused = self._refused.get(input_speed)
+            if refused is not None:  # a master retrying an unstable speed: no 17 ms decomposition each time
+                raise UnstableOperatingPoint(refused.stability, refused.gearset)  # a fresh one: no growing traceback
+            try:
+                dyn = SpeedDynamics(self.reduced, self.schedule, input_speed)
+            except UnstableOperatingPoint as error:
+                self._refused[input_speed] = error
+                if len(self._refused) > _CACHE_SIZE:
+                    self._refused.pop(next(iter(self._refused)))
+                raise
             self._cache[input_speed] = dyn
             if len(self._cache) > _CACHE_SIZE:
                 self._cache.popitem(last=False)

@@ -139,6 +139,11 @@ class GearboxStream:
         if fir_state is not None:
             step_size = _check_step(step_size)
             design = AntiAliasFilter(1.0 / step_size)
+            if len(history) != design.delay_samples + 1:
+                raise InputError(
+                    f"gearbox stream state: history must hold the {design.delay_samples + 1} angles of the "
+                    f"acquisition's delay line, got {len(history)}"
+                )
             fir, intervals = Decimator(design, self.engine.output_count), design.oversampling
             fir.set_state(fir_state)
         # The last check: Engine.set_state leaves the engine as it was if it refuses.
