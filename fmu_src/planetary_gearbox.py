@@ -8,7 +8,6 @@ refuses, unchanged, every step it cannot take; this class only translates.
 """
 
 import importlib
-import math
 
 import pythonfmu
 from pythonfmu import Fmi2Slave
@@ -19,6 +18,7 @@ fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
 streaming = importlib.import_module(LIBRARY + ".runs.stream")
 errors = importlib.import_module(LIBRARY + ".errors")
+kinematics = importlib.import_module(LIBRARY + ".dynamics.kinematics")
 
 NOT_INITIALISED = (
     "the instance has no initialised state to step from (it was not initialised, was terminated, "
@@ -107,5 +107,5 @@ class PlanetaryGearbox(Fmi2Slave):
     def _publish(self, out):
         self.carrier_angle = out.carrier_angle
         self.carrier_speed = out.carrier_speed
-        self.mesh_frequency = self._stream.gearset.geometry.ring_teeth * out.carrier_speed / math.tau
+        self.mesh_frequency = kinematics.mesh_frequency(self._stream.gearset, out.carrier_speed)
         self.__dict__.update(zip(self._channels, out.values.tolist()))

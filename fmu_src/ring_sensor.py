@@ -6,7 +6,6 @@ has no dynamic state: any step size and communication point will do.
 """
 
 import importlib
-import math
 
 import pythonfmu
 from pythonfmu import Fmi2Slave
@@ -17,6 +16,7 @@ fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
 sensor = importlib.import_module(LIBRARY + ".signals.sensor")
 errors = importlib.import_module(LIBRARY + ".errors")
+checks = importlib.import_module(LIBRARY + ".config.checks")
 
 NOT_INITIALISED = (
     "the instance is not initialised (it was not initialised, was terminated, or a state saved before "
@@ -69,12 +69,11 @@ class RingSensor(Fmi2Slave):
         if self._sensor is None:
             self.log(f"{where}: {NOT_INITIALISED}", Fmi2Status.error)
             return False
-        if not (math.isfinite(step_size) and step_size > 0):
-            self.log(f"{where}: step size must be a finite number > 0 s, got {step_size!r}", Fmi2Status.error)
-            return False
-        bad = [name for name in ["carrier_angle"] + self._inputs if not math.isfinite(getattr(self, name))]
-        if bad:
-            self.log(f"{where}: input {bad[0]} must be finite, got {getattr(self, bad[0])!r}", Fmi2Status.error)
+        try:
+            checks.require_positive("step size", step_size, "s")
+            sensor.check_transducer_inputs(self.carrier_angle, [getattr(self, name) for name in self._inputs])
+        except errors.InputError as error:
+            self.log(f"{where}: {error}", Fmi2Status.error)
             return False
         self._update()
         return True

@@ -401,7 +401,7 @@ def test_sensor_discards_non_finite_inputs(fmus):
         refs = instance.refs(["signal", "mf_1", "mf_2", "mf_3", "mf_4"])
         before = instance.fmu.getReal(refs)
         instance.set({"carrier_angle": float("nan"), "v_2": 2.0})
-        with pytest.raises(FmuError, match="status 2.*carrier_angle must be finite"):
+        with pytest.raises(FmuError, match="status 2.*carrier_angle must be a finite number"):
             instance.call(instance.fmu.doStep, 0.0, 2e-5)
         assert instance.fmu.getReal(refs) == before  # nothing half-done
         instance.set({"carrier_angle": 0.3})

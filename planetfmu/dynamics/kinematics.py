@@ -7,13 +7,18 @@ from dataclasses import dataclass
 
 from ..config import GearSet
 
-__all__ = ["Kinematics", "kinematics", "carrier_speed"]
+__all__ = ["Kinematics", "kinematics", "carrier_speed", "mesh_frequency"]
 
 
 def carrier_speed(gearset: GearSet, input_speed: float) -> float:
     """Carrier speed (rad/s) for a sun speed ``input_speed`` (rad/s), ring fixed."""
     g = gearset.geometry
     return input_speed * g.sun_teeth / (g.sun_teeth + g.ring_teeth)
+
+
+def mesh_frequency(gearset: GearSet, carrier_speed: float) -> float:
+    """Gear mesh frequency Zr*f_c (Hz) at carrier speed ``carrier_speed`` (rad/s), ring fixed."""
+    return gearset.geometry.ring_teeth * carrier_speed / (2 * math.pi)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,6 @@ and once per sun speed (:class:`SpeedDynamics`):
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import scipy.linalg
@@ -27,6 +26,7 @@ from ..config import GearSet
 from ..errors import ConfigError, InputError
 from .channels import ChannelLayout
 from .kinematics import carrier_speed as carrier_speed_of
+from .kinematics import mesh_frequency
 from .mesh_schedule import MeshSchedule
 from .model import StructuralModel
 from .stability import Stability, UnstableOperatingPoint, assess
@@ -152,7 +152,7 @@ class _CycleData:
     def __init__(self, reduced: "ReducedModel", schedule: MeshSchedule, input_speed: float):
         self.input_speed = input_speed
         self.carrier_speed = carrier_speed_of(reduced.gearset, input_speed)
-        self.mesh_frequency = reduced.gearset.geometry.ring_teeth * self.carrier_speed / (2 * math.pi)
+        self.mesh_frequency = mesh_frequency(reduced.gearset, self.carrier_speed)
         S = schedule.segments
         m = reduced.state_size
         nr = m // 2

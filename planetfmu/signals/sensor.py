@@ -41,6 +41,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..config import Sensor
+from ..config.checks import require_finite
 from ..dynamics.channels import ChannelLayout
 from .couplings import COUPLINGS, coupling_sources, sensor_connections
 
@@ -53,6 +54,7 @@ __all__ = [
     "sensor_connections",
     "coupled_vibrations",
     "transducer_sample",
+    "check_transducer_inputs",
 ]
 
 
@@ -199,3 +201,24 @@ def transducer_sample(carrier_angle: float, vibrations, sensor: Sensor) -> tuple
     mf = [_modulation(carrier_angle + psi - angle, sensor, math) for psi in _planet_phases(len(vibrations))]
     signal = (sensor.ring_radius - sensor.carrier_radius) * math.fsum(m * v for m, v in zip(mf, vibrations))
     return signal, mf
+
+
+def check_transducer_inputs(carrier_angle: float, vibrations) -> None:
+    """Refuse a transducer sample from inputs that are not finite numbers.
+
+    Parameters
+    ----------
+    carrier_angle : float
+        Carrier angle (rad).
+    vibrations : sequence of float
+        V_1..V_N (m/s^2).
+
+    Raises
+    ------
+    InputError
+        Naming the first input that is not a finite number (``carrier_angle``
+        or ``v_n``, as the sensor FMU's inputs are named).
+    """
+    require_finite("carrier_angle", carrier_angle)
+    for n, value in enumerate(vibrations, start=1):
+        require_finite(f"v_{n}", value)
