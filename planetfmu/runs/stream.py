@@ -18,6 +18,16 @@ of :func:`planetfmu.runs.batch.simulate` (for the default periodic start: a
 ``static`` or ``rest`` start state applies where each path's engine starts,
 2*D steps before t = 0 here, D steps before in the batch record).
 
+With ``frame_size`` K > 1 every step returns a :class:`StreamFrame` of K
+samples, sample k (k = 1..K) at t + k*h/K for the step [t, t + h]: point
+values at those instants, or the acquisition at the sample rate K/h, whose
+delay is then D samples of h/K (sample k describes t + k*h/K - D*h/K; the
+filter is filled from the settled state 2*D samples, 2*D*h/K, earlier).
+The frame's scalar carrier angle and speed are those at t + h, undelayed.
+``frame_size=1`` (the default) keeps the interface of :class:`StreamOutputs`,
+whose carrier angle and speed are delayed like the values (docs/time.md,
+"Frames").
+
 A refused step (invalid step size or inputs, a changed step size with
 antialias, a step from another instant than the stream's own time) raises
 :class:`~planetfmu.errors.InputError` and changes nothing: the stream then
@@ -38,7 +48,7 @@ from ..dynamics.kinematics import carrier_speed, kinematics
 from ..errors import InputError
 from ..signals.acquisition import AntiAliasFilter, Decimator
 
-__all__ = ["GearboxStream", "StreamOutputs"]
+__all__ = ["GearboxStream", "StreamFrame", "StreamOutputs"]
 
 
 class StreamOutputs:
@@ -50,6 +60,39 @@ class StreamOutputs:
         self.carrier_angle = carrier_angle
         self.carrier_speed = carrier_speed
         self.values = values
+
+
+class StreamFrame:
+    """Outputs of one step of a stream with ``frame_size`` K: K samples and the end-of-step state.
+
+    Attributes
+    ----------
+    values : ndarray (K, channels)
+        Channels in :class:`~planetfmu.dynamics.channels.ChannelLayout`
+        order (m/s^2, N): sample k (k = 1..K) of the step [t, t + h] at
+        t + k*h/K, or with antialias the acquisition describing
+        t + k*h/K - D*h/K (D = :attr:`GearboxStream.delay_samples`).
+    carrier_angle_frame : ndarray (K,)
+        Carrier angle at each sample's instant, delayed like ``values`` (rad).
+    carrier_angle : float
+        Carrier angle at t + h (rad); undelayed for K > 1, delayed like the
+        values for K = 1 with antialias (today's :class:`StreamOutputs`).
+    carrier_speed : float
+        Carrier speed at t + h (rad/s); delayed alike only for K = 1.
+    """
+
+    __slots__ = ("values", "carrier_angle_frame", "carrier_angle", "carrier_speed")
+
+    def __init__(self, values: np.ndarray, carrier_angle_frame: np.ndarray, carrier_angle: float, carrier_speed: float):
+        self.values = values
+        self.carrier_angle_frame = carrier_angle_frame
+        self.carrier_angle = carrier_angle
+        self.carrier_speed = carrier_speed
+
+    @classmethod
+    def from_outputs(cls, outputs: StreamOutputs) -> "StreamFrame":
+        """The frame of one sample holding ``outputs`` (K = 1), its scalars as they are."""
+        return cls(outputs.values[None, :], np.array([outputs.carrier_angle]), outputs.carrier_angle, outputs.carrier_speed)
 
 
 class GearboxStream:
@@ -68,12 +111,16 @@ class GearboxStream:
     start_time : float
         Time of the initial state (s), default 0; the carrier angle is 0
         there.  Only :attr:`time` depends on it: the dynamics are time-invariant.
+    frame_size : int
+        Samples per step K (-), an integer >= 1.  K = 1 (default): :meth:`step`
+        returns :class:`StreamOutputs` at the step's end; K > 1: a
+        :class:`StreamFrame` of K samples at the sample rate K/h.
 
     Raises
     ------
     InputError
-        For an invalid ``start``, initial input or ``start_time``, or an
-        operating point the engine refuses.
+        For an invalid ``start``, initial input, ``start_time`` or
+        ``frame_size``, or an operating point the engine refuses.
     ConfigError
         If the engine cannot model the gear set.
     """
@@ -87,8 +134,10 @@ class GearboxStream:
         input_torque: float | None = None,
         start: str = "periodic",
         start_time: float = 0.0,
+        frame_size: int = 1,
     ):
         self._time = require_finite("start_time", start_time)
+        self.frame_size = _check_frame_size(frame_size)
         self.gearset = gearset
         self.antialias = bool(antialias)
         self._start = start
@@ -96,7 +145,8 @@ class GearboxStream:
         self._step_size: float | None = None  # fixed by the first step with antialias
         self._intervals = 0
         self._fir: Decimator | None = None
-        self._history: deque[tuple[float, float]] = deque()  # (angle, carrier speed) at step ends
+        self._history: deque[tuple[float, float]] = deque()  # (angle, carrier speed) at step ends (K = 1)
+        self._angles = np.zeros(0)  # K > 1 with antialias: angles of the last D sample instants (rad)
         self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
 
     @property
@@ -105,19 +155,35 @@ class GearboxStream:
         return self._time
 
     @property
-    def delay_steps(self) -> int:
-        """Steps by which the outputs lag (0 without anti-aliasing)."""
+    def delay_samples(self) -> int:
+        """Samples (of h/K) by which the values lag: D = 17 with anti-aliasing, else 0 (-)."""
         return AntiAliasFilter(1.0).delay_samples if self.antialias else 0
 
+    @property
+    def delay_steps(self) -> int | float:
+        """Steps by which the outputs lag (-): D (an int) for K = 1, D/K (a float) for K > 1, 0 without anti-aliasing."""
+        if self.frame_size == 1:
+            return self.delay_samples
+        return self.delay_samples / self.frame_size
+
     def get_state(self) -> dict:
-        """Time, engine, filter and delay line as plain JSON-ready values (for FMU state)."""
-        return {
+        """Time, engine, filter and delay line as plain JSON-ready values (for FMU state).
+
+        For K = 1 the format is unchanged; K > 1 adds ``frame_size`` and
+        ``angles`` (the delayed sample angles) instead of ``history``.
+        """
+        state = {
             "time": self._time,
             "engine": self.engine.get_state(),
             "step_size": self._step_size,
             "fir": None if self._fir is None else self._fir.get_state(),
-            "history": [list(item) for item in self._history],
         }
+        if self.frame_size == 1:
+            state["history"] = [list(item) for item in self._history]
+        else:
+            state["frame_size"] = self.frame_size
+            state["angles"] = self._angles.tolist()
+        return state
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state` of a stream of the same gear set and antialias setting.
@@ -127,10 +193,19 @@ class GearboxStream:
         InputError
             If ``state`` does not fit this stream; the stream is then unchanged.
         """
+        K = self.frame_size
         try:
             time = require_finite("time", state["time"])
             step_size, fir_state, engine_state = state["step_size"], state["fir"], state["engine"]
-            history = [(float(angle), float(speed)) for angle, speed in state["history"]]
+            frame_size = state.get("frame_size", 1)
+            if frame_size != K:
+                raise InputError(f"the state belongs to a stream of frame_size {frame_size!r}, this one's is {K}")
+            if K == 1:
+                history = [(float(angle), float(speed)) for angle, speed in state["history"]]
+            else:
+                angles = np.array([float(angle) for angle in state["angles"]])
+        except InputError:
+            raise
         except (KeyError, TypeError, ValueError) as error:
             raise InputError(f"not a gearbox stream state: {error}") from None
         if (step_size is None) != (fir_state is None) or (fir_state is not None and not self.antialias):
@@ -138,18 +213,29 @@ class GearboxStream:
         fir, intervals = None, 0
         if fir_state is not None:
             step_size = _check_step(step_size)
-            design = AntiAliasFilter(1.0 / step_size)
-            if len(history) != design.delay_samples + 1:
+            design = AntiAliasFilter(K / step_size)
+            D = design.delay_samples
+            if K == 1 and len(history) != D + 1:
                 raise InputError(
-                    f"gearbox stream state: history must hold the {design.delay_samples + 1} angles of the "
+                    f"gearbox stream state: history must hold the {D + 1} angles of the "
                     f"acquisition's delay line, got {len(history)}"
+                )
+            if K > 1 and angles.size != D:
+                raise InputError(
+                    f"gearbox stream state: angles must hold the {D} sample angles of the "
+                    f"acquisition's delay line, got {angles.size}"
                 )
             fir, intervals = Decimator(design, self.engine.output_count), design.oversampling
             fir.set_state(fir_state)
+        elif K > 1 and angles.size != 0:
+            raise InputError(f"gearbox stream state: angles must be empty before the acquisition starts, got {angles.size}")
         # The last check: Engine.set_state leaves the engine as it was if it refuses.
         self.engine.set_state(engine_state)
         self._time, self._step_size, self._intervals, self._fir = time, step_size, intervals, fir
-        self._history = deque(history, maxlen=self.delay_steps + 1 if fir is not None else None)
+        if K == 1:
+            self._history = deque(history, maxlen=self.delay_steps + 1 if fir is not None else None)
+        else:
+            self._angles = angles
 
     def _carrier_speed(self, input_speed: float) -> float:
         if input_speed != self._last_speed[0]:
@@ -161,8 +247,20 @@ class GearboxStream:
         engine = self.engine
         return StreamOutputs(engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed), engine.outputs())
 
-    def step(self, step_size: float, input_speed: float, input_torque: float, *, at: float | None = None) -> StreamOutputs:
+    def step_frame(self, step_size: float, input_speed: float, input_torque: float, *, at: float | None = None) -> StreamFrame:
+        """:meth:`step`, always as a :class:`StreamFrame` (for K = 1 one sample, scalars as in :class:`StreamOutputs`)."""
+        out = self.step(step_size, input_speed, input_torque, at=at)
+        return StreamFrame.from_outputs(out) if self.frame_size == 1 else out
+
+    def step(
+        self, step_size: float, input_speed: float, input_torque: float, *, at: float | None = None
+    ) -> StreamOutputs | StreamFrame:
         """Hold the inputs (rad/s, N*m) over ``step_size`` (s) and return the outputs.
+
+        For ``frame_size`` K = 1 a :class:`StreamOutputs` at the step's end
+        (delayed by D steps with antialias); for K > 1 a :class:`StreamFrame`
+        of K samples at t + k*h/K (delayed by D samples of h/K with
+        antialias) and the undelayed carrier angle and speed at t + h.
 
         Parameters
         ----------
@@ -187,7 +285,9 @@ class GearboxStream:
         """
         step_size = _check_step(step_size)
         start = self._time if at is None else self._check_time(at, step_size)
-        if not self.antialias:
+        if self.frame_size > 1:
+            out = self._step_frame(step_size, input_speed, input_torque)
+        elif not self.antialias:
             values = self.engine.step(step_size, input_speed, input_torque)
             out = StreamOutputs(self.engine.carrier_angle, self._carrier_speed(self.engine.input_speed), values)
         elif self._step_size is None:
@@ -203,6 +303,77 @@ class GearboxStream:
             )
         self._time = start + step_size
         return out
+
+    def _step_frame(self, step_size: float, input_speed, input_torque) -> StreamFrame:
+        """One step of K > 1 samples; the caller advances the clock."""
+        K = self.frame_size
+        if not self.antialias:
+            times = np.arange(1, K + 1) * (step_size / K)
+            times[-1] = step_size
+            samples = self.engine.advance(step_size, input_speed, input_torque, sample_times=times)
+            engine = self.engine
+            return StreamFrame(
+                samples.values, samples.carrier_angle, engine.carrier_angle, self._carrier_speed(engine.input_speed)
+            )
+        if self._step_size is None:
+            return self._begin_frames(step_size, input_speed, input_torque)
+        if abs(step_size - self._step_size) > 1e-9 * self._step_size:
+            raise InputError(
+                f"step size must stay {self._step_size!r} s with anti-aliasing on (the filter is designed for it), "
+                f"got {step_size!r}"
+            )
+        frame, self._angles = self._acquire_frame(
+            self.engine, self._fir, self._angles, self._step_size, self._intervals, input_speed, input_torque
+        )
+        return frame
+
+    def _begin_frames(self, step_size: float, input_speed, input_torque) -> StreamFrame:
+        # As _begin_acquisition, in samples of h/K: built aside, kept once the first step succeeded.
+        K = self.frame_size
+        speed = require_finite("input_speed", input_speed)
+        require_finite("input_torque", input_torque)
+        design = AntiAliasFilter(K / step_size)
+        D, L = design.delay_samples, design.oversampling
+        sample = step_size / K
+        f_mesh = kinematics(self.gearset, speed).mesh_frequency_hz
+        engine = Engine(
+            self.gearset,
+            start=self._start,
+            input_speed=input_speed,
+            input_torque=input_torque,
+            mesh_phase=self.engine.phase - f_mesh * 2 * D * sample,
+        )
+        fir = Decimator(design, engine.output_count)
+        angles = np.empty(2 * D)
+        for j in range(2 * D):  # 2*D samples fill the filter; their one output is not needed
+            fir.push(engine.step_means(sample, input_speed, input_torque, L))
+            angles[j] = engine.carrier_angle
+        frame, angles = self._acquire_frame(engine, fir, angles[D:], step_size, L, input_speed, input_torque)
+        self.engine, self._fir, self._angles = engine, fir, angles
+        self._step_size, self._intervals = step_size, L
+        return frame
+
+    def _acquire_frame(self, engine, fir, angles, step_size, intervals, input_speed, input_torque):
+        """One acquisition step of K samples: (frame, the D sample angles still to report).
+
+        Only the engine can refuse, before it changes anything; ``fir`` is
+        pushed only after it succeeded and ``angles`` is not modified.
+        """
+        K = self.frame_size
+        start_angle = engine.carrier_angle
+        # advance() with interval edges, not step_means(): with L*K intervals over
+        # several switching instants its per-segment path is ~50 times faster.
+        edges = np.arange(intervals * K + 1) * (step_size / (intervals * K))
+        edges[-1] = step_size
+        means = engine.advance(step_size, input_speed, input_torque, mean_edges=edges).values
+        speed = self._carrier_speed(engine.input_speed)
+        new = np.empty(K)
+        new[:-1] = start_angle + speed * (np.arange(1, K) * (step_size / K))
+        new[-1] = engine.carrier_angle
+        values = fir.push(means)
+        line = np.concatenate([angles, new])
+        # The filter's centre is D samples back: report the angles of those instants.
+        return StreamFrame(values, line[:K], engine.carrier_angle, speed), line[K:]
 
     def _check_time(self, at, step_size: float) -> float:
         at = require_finite("communication point", at)
@@ -253,6 +424,13 @@ class GearboxStream:
         # The filter's centre is D steps back: report that instant's angle and speed.
         angle, speed = history[0]
         return StreamOutputs(angle, speed, values[0])
+
+
+def _check_frame_size(frame_size) -> int:
+    """``frame_size`` (-) as an int, or InputError unless it is an integer >= 1."""
+    if isinstance(frame_size, bool) or not isinstance(frame_size, (int, np.integer)) or frame_size < 1:
+        raise InputError(f"frame_size must be an integer >= 1 (samples per step), got {frame_size!r}")
+    return int(frame_size)
 
 
 def _check_step(step_size) -> float:
