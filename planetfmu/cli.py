@@ -69,14 +69,15 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--coupling", choices=COUPLINGS, default="paper", help="what eq. (3) modulates (default paper)")
         p.add_argument("--no-antialias", action="store_true", help="plain point samples instead of anti-aliased acquisition")
         p.add_argument("--input-file", metavar="CSV", help="time,input_speed (rad/s),input_torque (N*m) held from each row on")
-        p.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV")
+        p.add_argument("--out", required=True, metavar="FILE.csv|FILE.npz",
+                       help="output record: .csv (text) or .npz (numpy, faster, with the run's metadata)")
 
     p = sub.add_parser("simulate", help="run the model (library) and write a CSV record")
     config_option(p)
     run_options(p)
 
     p = sub.add_parser("sidebands", help="line table k*f_mesh + m*f_c of a recorded signal")
-    p.add_argument("record", metavar="FILE.csv", help="CSV written by 'planetfmu simulate'")
+    p.add_argument("record", metavar="FILE.csv|FILE.npz", help="record written by 'planetfmu simulate' or 'cosim'")
     config_option(p)
     p.add_argument("--harmonics", default="1,2,3", metavar="K,K", help="mesh harmonics (default 1,2,3)")
     p.add_argument("--orders", type=int, default=12, metavar="M", help="largest |m| (default 12)")
@@ -186,10 +187,13 @@ def _stability(args) -> None:
 
 
 def _run_to_csv(args, runner, **extra) -> None:
-    from .runs.batch import record_length
-    from .runs.csv_io import write_record_csv
+    """Run and write the record to ``--out``; the extension (.csv or .npz) chooses the format."""
+    from .runs.batch import DEFAULT_REVOLUTIONS, record_length
     from .runs.inputs import InputSchedule
+    from .runs.record_io import record_format, record_metadata, write_record
 
+    out = Path(args.out)
+    record_format(out, "--out")  # an unknown extension is refused before the run
     gearset = load_config(args.config)
     inputs = InputSchedule.from_csv(args.input_file, gearset) if args.input_file else None
     options = dict(
@@ -199,11 +203,21 @@ def _run_to_csv(args, runner, **extra) -> None:
         inputs=inputs,
     )
     total = record_length(gearset, **options)
-    out = Path(args.out)
     if out.parent and not out.parent.exists():
         raise InputError(f"--out: folder {str(out.parent)!r} does not exist")
-    chunks = runner(gearset, coupling=args.coupling, antialias=not args.no_antialias, progress=True, **options, **extra)
-    rows = write_record_csv(out, chunks)
+    antialias = not args.no_antialias
+    metadata = record_metadata(
+        gearset,
+        sample_rate=args.sample_rate,
+        coupling=args.coupling,
+        antialias=antialias,
+        duration=args.duration,
+        revolutions=(args.revolutions or DEFAULT_REVOLUTIONS) if args.duration is None else None,
+        runner=extra.get("master", "library"),
+        input_file=args.input_file,
+    )
+    chunks = runner(gearset, coupling=args.coupling, antialias=antialias, progress=True, **options, **extra)
+    rows = write_record(out, chunks, metadata, option="--out")
     print(f"wrote {rows} samples ({total / args.sample_rate:.4g} s) to {out}")
 
 
@@ -247,18 +261,27 @@ def _parse_harmonics(text: str) -> list[int]:
 
 
 def _sidebands(args) -> None:
-    gearset = load_config(args.config)
     harmonics = _parse_harmonics(args.harmonics)
-    from .runs.csv_io import read_columns_csv, write_rows_csv
+    from .config import gearset_from_dict
+    from .runs.csv_io import write_rows_csv
+    from .runs.record_io import read_record
     from .signals.spectrum import LINE_COLUMNS, amplitude_spectrum, lines_to_rows, sideband_lines
 
-    columns = read_columns_csv(args.record, required=("time", "carrier_angle", args.column))
+    gearset = load_config(args.config) if args.config or not str(args.record).lower().endswith(".npz") else None
+    record = read_record(args.record, required=("time", "carrier_angle", args.column), option="record")
+    columns = record.columns
     time, angle = columns["time"], columns["carrier_angle"]
     if time.size < 3:
         raise InputError(f"{args.record!r} holds too few samples")
-    sample_rate = (time.size - 1) / (time[-1] - time[0])
-    # Frequencies from the record itself (its mean carrier speed), so a file made
-    # at another speed than the config's is analysed correctly.
+    if gearset is None:  # an .npz without --config: the record's own gear set
+        stored = record.metadata.get("gearset")
+        if not isinstance(stored, dict):
+            raise InputError(f"{args.record!r}: its metadata holds no gear set ('gearset'); give --config")
+        gearset = gearset_from_dict(stored)
+    # The sample rate from the .npz metadata, or from a CSV's time column; f_c
+    # from the record itself (its mean carrier speed), so a file made at
+    # another speed than the config's is analysed correctly.
+    sample_rate = record.sample_rate
     f_carrier = (angle[-1] - angle[0]) / (time[-1] - time[0]) / (2 * math.pi)
     g = gearset.geometry
     spectrum = amplitude_spectrum(columns[args.column], sample_rate, f_carrier)

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable
+import os
+import uuid
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -11,37 +14,79 @@ import numpy as np
 from ..errors import InputError
 from .record import Record
 
-__all__ = ["write_record_csv", "read_columns_csv", "write_rows_csv"]
+__all__ = ["format_rows", "read_columns_csv", "write_record_csv", "write_rows_csv", "written_then_renamed"]
 
 _FORMAT = "%.15g"  # 15 significant digits: far below any tolerance the tests use
+
+
+@contextmanager
+def written_then_renamed(path: Path) -> Iterator[Path]:
+    """A temporary path next to ``path``, renamed to ``path`` when the block ends normally.
+
+    On any exception (a failed run, a full disk, KeyboardInterrupt) the
+    temporary file is removed and ``path`` is left as it was, so no
+    half-written record is ever found under the target name.
+
+    Raises
+    ------
+    InputError
+        If the finished file cannot be renamed to ``path``.
+    """
+    temp = path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.partial")
+    try:
+        yield temp
+        try:
+            os.replace(temp, path)
+        except OSError as error:
+            raise InputError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
+    except BaseException:
+        temp.unlink(missing_ok=True)
+        raise
+
+
+def format_rows(table: np.ndarray) -> str:
+    """The rows of a 2-D float table as CSV text, each value as ``%.15g``.
+
+    Byte for byte what ``np.savetxt(fmt="%.15g", delimiter=",")`` writes, in
+    one ``%`` operation per table instead of one per row (about twice as fast).
+    """
+    rows, cols = table.shape
+    line = ",".join([_FORMAT] * cols) + "\n"
+    return (line * rows) % tuple(table.ravel().tolist())
 
 
 def write_record_csv(path: str | Path, chunks: Iterable[Record]) -> int:
     """Write record chunks to ``path`` as they arrive; returns the number of rows.
 
-    Columns: time, signal, ring_acc_x, ring_acc_y, carrier_angle, v_1..v_N,
-    mf_1..mf_N.  Memory stays bounded by one chunk.
+    Columns: time (s), signal (m/s^2), ring_acc_x, ring_acc_y (m/s^2),
+    carrier_angle (rad), v_1..v_N (m/s^2), mf_1..mf_N (1/m), each value with
+    15 significant digits.  Memory stays bounded by one chunk.  The file is
+    written under a temporary name and renamed when complete: an error or an
+    interrupt leaves no file behind (and an older ``path`` untouched).
+
+    Raises
+    ------
+    InputError
+        If ``path`` cannot be written.
     """
     path = Path(path)
     rows = 0
-    try:
-        handle = path.open("w", encoding="utf-8", newline="")
-    except OSError as error:
-        raise InputError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
-    try:
+    with written_then_renamed(path) as temp:
+        try:
+            handle = temp.open("x", encoding="utf-8", newline="")
+        except OSError as error:
+            raise InputError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
         with handle:
             for chunk in chunks:  # errors of the run itself propagate as they are
                 columns = chunk.columns()
+                text = format_rows(np.column_stack(list(columns.values())))
                 try:
                     if rows == 0:
                         handle.write(",".join(columns) + "\n")
-                    np.savetxt(handle, np.column_stack(list(columns.values())), fmt=_FORMAT, delimiter=",")
+                    handle.write(text)
                 except OSError as error:
                     raise InputError(f"cannot write {str(path)!r}: {error.strerror or error}") from None
                 rows += chunk.time.size
-    except BaseException:
-        path.unlink(missing_ok=True)  # no half-written record left behind
-        raise
     return rows
 
 
