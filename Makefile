@@ -22,6 +22,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/engine.py
 	$(BIN)/python benchmarks/cosim.py
 	$(BIN)/python benchmarks/startup.py
+	$(BIN)/python benchmarks/record_files.py
 
 clean:
 	rm -rf results build .pytest_cache

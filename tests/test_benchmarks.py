@@ -31,7 +31,14 @@ def test_engine_benchmark_runs_and_bdf_agrees():
     assert figures["realtime_factor"] > 0 and figures["speedup_vs_bdf"] > 0
 
 
-@pytest.mark.parametrize("script, options", [("startup.py", ("--repeats", "1")), ("cosim.py", ("--revolutions", "0.1"))])
+@pytest.mark.parametrize(
+    "script, options",
+    [
+        ("startup.py", ("--repeats", "1")),
+        ("cosim.py", ("--revolutions", "0.1")),
+        ("record_files.py", ("--revolutions", "1", "--repeats", "1")),
+    ],
+)
 def test_benchmark_runs(script, options):
     figures = run_benchmark(script, *options)
     assert figures and all(isinstance(value, (int, float, str)) for value in figures.values())

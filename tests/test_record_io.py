@@ -5,7 +5,6 @@ from __future__ import annotations
 import io
 import json
 import re
-import time
 
 import numpy as np
 import pytest
@@ -184,27 +183,3 @@ def test_sidebands_on_npz_equals_sidebands_on_csv(capsys, tmp_path, written):
             np.testing.assert_allclose(a, b, rtol=1e-9, atol=atol, err_msg=name)
         else:
             assert (a == b).all(), name
-
-
-@pytest.mark.slow
-def test_wall_time_csv_vs_npz_vs_library(capsys, tmp_path):
-    """64 revolutions: library run alone, then ``simulate --out`` .csv and .npz (times printed, not asserted)."""
-    gearset = load_config(None)
-    simulate(gearset, revolutions=1)  # warm-up: the first run in a process pays one-off costs
-    start = time.perf_counter()
-    record = simulate(gearset, revolutions=64)
-    times = {"library simulate": time.perf_counter() - start}
-    for fmt in ("csv", "npz"):
-        out = tmp_path / f"x.{fmt}"
-        start = time.perf_counter()
-        code = main(["simulate", "--revolutions", "64", "--out", str(out)])
-        times[f"simulate --out x.{fmt}"] = time.perf_counter() - start
-        assert code == 0
-    capsys.readouterr()
-    # The timed files hold the whole record: same length, NPZ bit for bit.
-    assert read_record(tmp_path / "x.csv").columns["time"].size == record.time.size
-    assert read_record(tmp_path / "x.npz").columns["signal"].tobytes() == record.signal.tobytes()
-    sizes = {fmt: (tmp_path / f"x.{fmt}").stat().st_size / 1e6 for fmt in ("csv", "npz")}
-    with capsys.disabled():
-        print(f"\n{record.time.size} samples; " + ", ".join(f"{k}: {v:.2f} s" for k, v in times.items())
-              + f"; sizes csv {sizes['csv']:.1f} MB, npz {sizes['npz']:.1f} MB")
