@@ -519,7 +519,12 @@ before = rss()
 for _ in range(150):
     failed_init({sys.argv[3]: float(sys.argv[4])})
 gc.collect()
-print(f"MEMCHECK failed-init growth {(rss() - before) / 1e6:.1f} MB")
+print(f"MEMCHECK failed-init growth {(rss() - before) / 1e6:.1f} MB", flush=True)
+# Leave without interpreter finalisation: pythonfmu's finaliser at exit can
+# still crash a process that used its FMUs (an exit-time defect of its own,
+# not what this test is about); the instances are all freed by now.
+import os
+os._exit(0)
 """
 
 
@@ -600,7 +605,9 @@ for k in range(40):
             raise AssertionError("an unreadable state was restored")
     finally:
         instance.close()
-print(message)
+print(message, flush=True)
+import os
+os._exit(0)  # as above: the exit path is not what this test is about
 """
 
 
