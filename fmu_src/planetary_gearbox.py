@@ -3,6 +3,10 @@
 Inputs input_speed (rad/s) and input_torque (N*m) are held over each
 communication step; outputs are the state at its end (or, with the parameter
 antialias, the DAQ-like acquisition delayed by acquisition_delay_steps).
+Built with a frame size K > 1 (fixed at build, in the resources), each step
+publishes K samples into the frame variables name[k] (delayed by
+acquisition_delay_samples with antialias) and the undelayed end-of-step
+carrier_angle, carrier_speed and mesh_frequency.
 The stream keeps the instance's time (from setupExperiment's startTime) and
 refuses, unchanged, every step it cannot take; this class only translates.
 """
@@ -35,9 +39,12 @@ class PlanetaryGearbox(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._base = fmi.gearset_from_resources(self.resources)
-        self._specs = fmi.gearbox_variables(self._base)
+        self._frame_size = fmi.frame_size_from_resources(self.resources)
+        self._specs = fmi.gearbox_variables(self._base, self._frame_size)
         fmi.register(self, self._specs, pythonfmu)
         self._channels = fmi.output_names(self._base.geometry.planets)  # the engine's channels, in its order
+        # K > 1: the frame variables in the order fmi.frame_outputs gives their values
+        self._frame_names = fmi.frame_names(self._channels + list(fmi.FRAME_CHANNELS), self._frame_size)
         self._stream = None
         self._start_time = 0.0
 
@@ -46,8 +53,14 @@ class PlanetaryGearbox(Fmi2Slave):
 
     def exit_initialization_mode(self):
         self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque)
-        self.acquisition_delay_steps = self._stream.delay_steps
-        self._publish(self._stream.outputs())
+        if self._frame_size == 1:
+            self.acquisition_delay_steps = self._stream.delay_steps
+            self._publish(self._stream.outputs())
+        else:
+            self.acquisition_delay_samples = self._stream.delay_samples
+            out = self._stream.outputs()
+            self._publish_scalars(out)
+            self.__dict__.update(zip(self._frame_names, fmi.initial_frame_outputs(out, self._frame_size)))
 
     def _new_stream(self, parameters, input_speed, input_torque):
         try:
@@ -58,6 +71,7 @@ class PlanetaryGearbox(Fmi2Slave):
                 input_speed=input_speed,
                 input_torque=input_torque,
                 start_time=self._start_time,
+                frame_size=self._frame_size,
             )
         except (errors.ConfigError, errors.InputError) as error:
             self.log(f"PlanetaryGearbox: {fmi.fmu_message(error)}", Fmi2Status.error)
@@ -101,11 +115,18 @@ class PlanetaryGearbox(Fmi2Slave):
         except errors.InputError as error:
             self.log(f"PlanetaryGearbox at t = {current_time!r} s: {fmi.fmu_message(error)}", Fmi2Status.error)
             return False
-        self._publish(out)
+        if self._frame_size == 1:
+            self._publish(out)
+        else:
+            self._publish_scalars(out)
+            self.__dict__.update(zip(self._frame_names, fmi.frame_outputs(out)))
         return True
 
-    def _publish(self, out):
+    def _publish_scalars(self, out):
         self.carrier_angle = out.carrier_angle
         self.carrier_speed = out.carrier_speed
         self.mesh_frequency = kinematics.mesh_frequency(self._stream.gearset, out.carrier_speed)
+
+    def _publish(self, out):
+        self._publish_scalars(out)
         self.__dict__.update(zip(self._channels, out.values.tolist()))

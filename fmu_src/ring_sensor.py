@@ -3,6 +3,9 @@
 Inputs carrier_angle (rad) and v_1..v_N (m/s2); outputs signal (m/s2) and
 mf_1..mf_N (1/m), computed from the inputs of the same instant.  The sensor
 has no dynamic state: any step size and communication point will do.
+Built with a frame size K > 1, the inputs carrier_angle[k], v_i[k] and the
+outputs signal[k], mf_i[k] are frames of K samples, computed with the
+library's vectorised modulation_functions and sensor_signal.
 """
 
 import importlib
@@ -15,6 +18,7 @@ LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique 
 fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
 sensor = importlib.import_module(LIBRARY + ".signals.sensor")
+np = importlib.import_module("numpy")
 errors = importlib.import_module(LIBRARY + ".errors")
 checks = importlib.import_module(LIBRARY + ".config.checks")
 
@@ -31,10 +35,15 @@ class RingSensor(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._specs = fmi.sensor_variables(fmi.gearset_from_resources(self.resources))
+        self._frame_size = K = fmi.frame_size_from_resources(self.resources)
+        self._specs = fmi.sensor_variables(fmi.gearset_from_resources(self.resources), K)
         fmi.register(self, self._specs, pythonfmu)
         self._inputs = [f"v_{i}" for i in range(1, self.planets + 1)]
         self._mf_names = [f"mf_{i}" for i in range(1, self.planets + 1)]
+        if K > 1:  # frame variables, each name's K samples together
+            self._angle_frame = fmi.frame_names(["carrier_angle"], K)
+            self._input_frame = fmi.frame_names(self._inputs, K)
+            self._output_frame = fmi.frame_names(["signal"] + self._mf_names, K)
         self._sensor = None
 
     def exit_initialization_mode(self):
@@ -71,14 +80,29 @@ class RingSensor(Fmi2Slave):
             return False
         try:
             checks.require_positive("step size", step_size, "s")
-            sensor.check_transducer_inputs(self.carrier_angle, [getattr(self, name) for name in self._inputs])
+            if self._frame_size == 1:
+                sensor.check_transducer_inputs(self.carrier_angle, [getattr(self, name) for name in self._inputs])
+            else:
+                fmi.check_frame_inputs(*self._frame_inputs())
         except errors.InputError as error:
             self.log(f"{where}: {error}", Fmi2Status.error)
             return False
         self._update()
         return True
 
+    def _frame_inputs(self):
+        values = self.__dict__
+        angles = np.array([values[name] for name in self._angle_frame])
+        vibrations = np.array([values[name] for name in self._input_frame]).reshape(self.planets, self._frame_size).T
+        return angles, vibrations
+
     def _update(self):
+        if self._frame_size > 1:
+            angles, vibrations = self._frame_inputs()
+            mf = sensor.modulation_functions(angles, self.planets, self._sensor)  # (K, N)
+            signal = sensor.sensor_signal(mf, vibrations, self._sensor)  # (K,)
+            self.__dict__.update(zip(self._output_frame, np.column_stack([signal, mf]).T.ravel().tolist()))
+            return
         vibrations = [getattr(self, name) for name in self._inputs]
         self.signal, mf = sensor.transducer_sample(self.carrier_angle, vibrations, self._sensor)
         self.__dict__.update(zip(self._mf_names, mf))

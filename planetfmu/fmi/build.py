@@ -32,7 +32,9 @@ from xml.etree import ElementTree as ET
 from ..config import GearSet, gearset_from_dict
 from ..errors import InputError
 from . import DEFAULT_FMU_DIR
-from .variables import CONFIG_FILE, DISPLAY_UNITS, UNITS, FmuDeclarations, config_json, declarations
+from .variables import (
+    CONFIG_FILE, DISPLAY_UNITS, FRAME_FILE, UNITS, FmuDeclarations, config_json, declarations, fmu_file_name,
+)
 
 __all__ = ["FMU_SCRIPTS", "build_fmus", "build_fmu", "BuiltFmus", "DEFAULT_FMU_DIR"]
 
@@ -60,12 +62,12 @@ def _fmu_source_dir() -> Path:
     return Path(list(spec.submodule_search_locations)[0])
 
 
-def _digest(name: str, script: str, config: str) -> str:
+def _digest(name: str, script: str, config: str, frame_size: int = 1) -> str:
     import pythonfmu
 
     library = Path(__file__).resolve().parent.parent
     h = hashlib.sha256()
-    for part in (name, script, config, pythonfmu.__version__):
+    for part in (name, script, config, pythonfmu.__version__, f"frame_size={frame_size}"):
         h.update(part.encode())
     for relative in _bundled_sources():
         h.update(str(relative).encode())
@@ -90,23 +92,30 @@ def _bundled_module(fmu_path: Path) -> str | None:
         return None
 
 
-def build_fmu(script_path: str | Path, name: str, gearset: GearSet, out_dir: str | Path, *, force: bool = False) -> tuple[Path, bool]:
-    """Build ``out_dir``/``name``.fmu from one slave script; returns (path, rebuilt).
+def build_fmu(
+    script_path: str | Path, name: str, gearset: GearSet, out_dir: str | Path, *, force: bool = False,
+    frame_size: int = 1,
+) -> tuple[Path, bool]:
+    """Build ``out_dir``/``name``.fmu (``name_K<K>.fmu`` for ``frame_size`` K > 1) from one slave script.
 
     The script must import planetfmu through its ``LIBRARY = "planetfmu"``
-    line, which the build points at the bundled copy.
+    line, which the build points at the bundled copy.  Returns (path, rebuilt).
     """
-    return _build_one(name, Path(script_path), config_json(gearset), Path(out_dir), force)
+    return _build_one(name, Path(script_path), config_json(gearset), Path(out_dir), force, frame_size)
 
 
-def _build_one(name: str, script_path: Path, gearset_json: str, out_dir: Path, force: bool) -> tuple[Path, bool]:
+def _build_one(
+    name: str, script_path: Path, gearset_json: str, out_dir: Path, force: bool, frame_size: int = 1
+) -> tuple[Path, bool]:
     from pythonfmu import FmuBuilder
 
+    gearset = gearset_from_dict(json.loads(gearset_json))
+    declared = declarations(name, gearset, frame_size)  # also checks frame_size
     script = script_path.read_text(encoding="utf-8")
-    tag = _digest(name, script, gearset_json)
+    tag = _digest(name, script, gearset_json, frame_size)
     package = f"planetfmu_{name.lower()}_{tag}"
     module = f"{script_path.stem}_{tag}"
-    target = out_dir / f"{name}.fmu"
+    target = out_dir / fmu_file_name(name, frame_size)
     if not force and target.exists() and _bundled_module(target) == module:
         return target, False
     if not _LIBRARY_LINE.search(script):
@@ -123,13 +132,14 @@ def _build_one(name: str, script_path: Path, gearset_json: str, out_dir: Path, f
             shutil.copy2(source / relative, library / relative)
         config = staging / CONFIG_FILE
         config.write_text(gearset_json, encoding="utf-8")
+        frames = staging / FRAME_FILE
+        frames.write_text(f"{frame_size}\n", encoding="utf-8")
         out_dir.mkdir(parents=True, exist_ok=True)
-        declared = declarations(name, gearset_from_dict(json.loads(gearset_json)))
         capabilities = declared.capabilities if declared else dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
         built = staging / f"{name}.fmu"
-        FmuBuilder.build_FMU(script_path, dest=built, project_files=[library, config], **capabilities)
+        FmuBuilder.build_FMU(script_path, dest=built, project_files=[library, config, frames], **capabilities)
         if declared is not None:
-            _complete_description(built, declared)
+            _complete_description(built, declared, structured=frame_size > 1)
         shutil.move(str(built), str(target))  # only a complete FMU reaches out_dir
     return target, True
 
@@ -145,8 +155,12 @@ def _number(value) -> str:
     return str(value) if isinstance(value, int) else repr(float(value))
 
 
-def _complete_description(fmu: Path, declared: FmuDeclarations) -> None:
+def _complete_description(fmu: Path, declared: FmuDeclarations, structured: bool = False) -> None:
     """Add units, bounds, exact starts, the default experiment and initial unknowns to ``fmu``'s modelDescription.xml.
+
+    ``structured``: make sure of ``variableNamingConvention="structured"``
+    (pythonfmu 0.7 writes it already), under which the frame variables
+    ``name[k]`` (frame size K > 1) are FMI 2.0 array elements.
 
     Raises
     ------
@@ -162,6 +176,8 @@ def _complete_description(fmu: Path, declared: FmuDeclarations) -> None:
     built = [element.get("name") for element in variables]
     if built != [spec.name for spec in declared.variables]:
         raise InputError(f"{fmu.name}: the slave registers {built}, the declarations list {list(specs)}")
+    if structured:
+        root.set("variableNamingConvention", "structured")
     used_units = []
     for element in variables:
         spec = specs[element.get("name")]
@@ -219,17 +235,37 @@ def _insert(root: ET.Element, element: ET.Element) -> None:
     root.insert(position, element)
 
 
-def build_fmus(gearset: GearSet | None = None, out_dir: str | Path = DEFAULT_FMU_DIR, *, force: bool = False) -> BuiltFmus:
+def build_fmus(
+    gearset: GearSet | None = None, out_dir: str | Path = DEFAULT_FMU_DIR, *, force: bool = False,
+    frame_size: int = 1,
+) -> BuiltFmus:
     """Build ``out_dir``/PlanetaryGearbox.fmu and RingSensor.fmu for ``gearset``.
 
-    Parameter start values come from ``gearset`` (default: Table 1).  An FMU
-    whose sources, gear set and pythonfmu version are unchanged is kept.
+    Parameters
+    ----------
+    gearset : GearSet, optional
+        Parameter start values (default: Table 1).
+    out_dir : str or Path
+    force : bool
+        Rebuild even if nothing changed.  Otherwise an FMU whose sources, gear
+        set, frame size and pythonfmu version are unchanged is kept.
+    frame_size : int
+        Samples per communication step K (-), fixed at build: K = 1 (default)
+        gives today's scalar FMUs; K > 1 ``PlanetaryGearbox_K<K>.fmu`` and
+        ``RingSensor_K<K>.fmu`` with frame variables ``name[k]`` (docs/fmu.md, 'Frames').
+
+    Raises
+    ------
+    ConfigError
+        If ``frame_size`` is not an integer >= 1.
     """
     gearset = gearset or GearSet()
     out_dir = Path(out_dir)
     gearset_json = config_json(gearset)
     sources = _fmu_source_dir()
-    gearbox, new_gearbox = _build_one("PlanetaryGearbox", sources / FMU_SCRIPTS["PlanetaryGearbox"], gearset_json, out_dir, force)
-    sensor, new_sensor = _build_one("RingSensor", sources / FMU_SCRIPTS["RingSensor"], gearset_json, out_dir, force)
-    rebuilt = tuple(n for n, new in (("PlanetaryGearbox", new_gearbox), ("RingSensor", new_sensor)) if new)
+    gearbox, new_gearbox = _build_one(
+        "PlanetaryGearbox", sources / FMU_SCRIPTS["PlanetaryGearbox"], gearset_json, out_dir, force, frame_size
+    )
+    sensor, new_sensor = _build_one("RingSensor", sources / FMU_SCRIPTS["RingSensor"], gearset_json, out_dir, force, frame_size)
+    rebuilt = tuple(path.stem for path, new in ((gearbox, new_gearbox), (sensor, new_sensor)) if new)
     return BuiltFmus(gearbox, sensor, rebuilt)

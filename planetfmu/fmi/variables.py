@@ -55,9 +55,20 @@ __all__ = [
     "output_names",
     "fmu_name",
     "fmu_message",
+    "FRAME_FILE",
+    "frame_name",
+    "frame_names",
+    "fmu_file_name",
+    "frame_size_from_resources",
+    "frame_connections",
+    "frame_outputs",
+    "initial_frame_outputs",
+    "check_frame_inputs",
 ]
 
 CONFIG_FILE = "planetfmu_config.json"  # in the FMU's resources: the build-time config
+FRAME_FILE = "planetfmu_frame_size.txt"  # in the FMU's resources: the build-time frame size K
+FRAME_CHANNELS = ("carrier_angle_frame",)  # gearbox frame outputs besides the engine channels
 WINDOW_CODES = {"distance": 0, "hann": 1}
 
 
@@ -196,14 +207,70 @@ def _gearbox_parameters(gearset: GearSet) -> list[VariableSpec]:
 GEARBOX_OUTPUTS = ("carrier_angle", "carrier_speed", "mesh_frequency")
 
 
-def gearbox_variables(gearset: GearSet) -> list[VariableSpec]:
+def frame_name(name: str, k: int) -> str:
+    """FMI 2.0 structured name of sample ``k`` (1..K) of the frame variable ``name``, e.g. ``v_1[3]``."""
+    return f"{name}[{k}]"
+
+
+def frame_names(names, frame_size: int) -> list[str]:
+    """``name[k]`` for every name of ``names`` and k = 1..K, name by name (each array contiguous)."""
+    return [frame_name(name, k) for name in names for k in range(1, frame_size + 1)]
+
+
+def fmu_file_name(name: str, frame_size: int = 1) -> str:
+    """File name of the FMU ``name`` built with ``frame_size`` K: ``name.fmu``, or ``name_K<K>.fmu`` for K > 1.
+
+    FMUs of different K differ in their variables, so they are kept apart
+    in one folder.
+    """
+    return f"{name}.fmu" if frame_size == 1 else f"{name}_K{frame_size}.fmu"
+
+
+def _check_frame_size(frame_size) -> int:
+    if isinstance(frame_size, bool) or not isinstance(frame_size, int) or frame_size < 1:
+        raise ConfigError([f"frame_size must be an integer >= 1 (samples per communication step), got {frame_size!r}"])
+    return frame_size
+
+
+def _gearbox_output_texts(n: int) -> dict:
+    texts = {
+        "carrier_angle": ("rad", "carrier angle in the fixed frame, unwrapped, 0 at the start time", {}),
+        "carrier_speed": ("rad/s", "carrier speed", _NONNEGATIVE),
+        "mesh_frequency": ("Hz", "gear mesh frequency", _NONNEGATIVE),
+        "ring_acc_x": ("m/s2", "ring acceleration along x, carrier frame", {}),
+        "ring_acc_y": ("m/s2", "ring acceleration along y, carrier frame", {}),
+        "carrier_angle_frame": ("rad", "carrier angle at the sample's instant (delayed like the vibration)", {}),
+    }
+    for i in range(1, n + 1):
+        texts[f"v_{i}"] = ("m/s2", f"planet {i} contribution: dynamic ring-mesh force / ring mass", {})
+        texts[f"sun_mesh_force_{i}"] = ("N", f"sun-planet {i} mesh force", {})
+        texts[f"ring_mesh_force_{i}"] = ("N", f"ring-planet {i} mesh force", {})
+    return texts
+
+
+def gearbox_variables(gearset: GearSet, frame_size: int = 1) -> list[VariableSpec]:
     """Variables of the PlanetaryGearbox FMU, start values from ``gearset``.
 
     Outputs are ``initial="calculated"``: fmi2ExitInitializationMode computes
     them from the parameters and inputs, so they declare no start value.
+
+    Parameters
+    ----------
+    gearset : GearSet
+    frame_size : int
+        Samples per communication step K (-), fixed at build.  K = 1: today's
+        scalar outputs.  K > 1: the vibration channels and
+        ``carrier_angle_frame`` as ``name[k]``, k = 1..K (sample k of the step
+        [t, t + h] at t + k*h/K, delayed by ``acquisition_delay_samples`` of
+        h/K with antialias), the scalars ``carrier_angle``, ``carrier_speed``
+        and ``mesh_frequency`` undelayed at t + h, and the constant ``frame_size``.
     """
+    K = _check_frame_size(frame_size)
     op = gearset.operation
     specs = _gearbox_parameters(gearset)
+    if K > 1:
+        specs.insert(1, _integer("frame_size", K, "samples per communication step K, fixed at build", "local", "constant", min=1))
+    delay_name = "acquisition_delay_steps" if K == 1 else "acquisition_delay_samples"
     specs.append(
         VariableSpec(
             "antialias",
@@ -211,15 +278,24 @@ def gearbox_variables(gearset: GearSet) -> list[VariableSpec]:
             "parameter",
             "fixed",
             False,
-            "acquire outputs like a DAQ (anti-aliased, delayed by acquisition_delay_steps) instead of point values",
+            f"acquire outputs like a DAQ (anti-aliased, delayed by {delay_name}) instead of point values",
         )
     )
-    specs.append(
-        _integer(
-            "acquisition_delay_steps", 0, "communication steps by which the outputs lag with antialias on, else 0",
-            "output", "discrete", "calculated", min=0,
+    if K == 1:
+        specs.append(
+            _integer(
+                "acquisition_delay_steps", 0, "communication steps by which the outputs lag with antialias on, else 0",
+                "output", "discrete", "calculated", min=0,
+            )
         )
-    )
+    else:
+        specs.append(
+            _integer(
+                "acquisition_delay_samples", 0,
+                "samples of h/K by which the frame outputs lag with antialias on (17), else 0",
+                "output", "discrete", "calculated", min=0,
+            )
+        )
     specs += [
         _real("input_speed", op.input_speed, "rad/s", "sun (input) speed, held over each step", "input", "continuous",
               display_unit="rpm", **_NONNEGATIVE),
@@ -227,31 +303,43 @@ def gearbox_variables(gearset: GearSet) -> list[VariableSpec]:
               "input", "continuous"),
     ]
     n = gearset.geometry.planets
-    texts = {
-        "carrier_angle": ("rad", "carrier angle in the fixed frame, unwrapped, 0 at the start time", {}),
-        "carrier_speed": ("rad/s", "carrier speed", _NONNEGATIVE),
-        "mesh_frequency": ("Hz", "gear mesh frequency", _NONNEGATIVE),
-        "ring_acc_x": ("m/s2", "ring acceleration along x, carrier frame", {}),
-        "ring_acc_y": ("m/s2", "ring acceleration along y, carrier frame", {}),
-    }
-    for i in range(1, n + 1):
-        texts[f"v_{i}"] = ("m/s2", f"planet {i} contribution: dynamic ring-mesh force / ring mass", {})
-        texts[f"sun_mesh_force_{i}"] = ("N", f"sun-planet {i} mesh force", {})
-        texts[f"ring_mesh_force_{i}"] = ("N", f"ring-planet {i} mesh force", {})
-    for name in GEARBOX_OUTPUTS + tuple(output_names(n)):
+    texts = _gearbox_output_texts(n)
+    if K == 1:
+        for name in GEARBOX_OUTPUTS + tuple(output_names(n)):
+            unit, text, bounds = texts[name]
+            specs.append(_real(name, 0.0, unit, text, "output", "continuous", "calculated", **bounds))
+        return specs
+    for name in GEARBOX_OUTPUTS:
         unit, text, bounds = texts[name]
-        specs.append(_real(name, 0.0, unit, text, "output", "continuous", "calculated", **bounds))
+        specs.append(_real(name, 0.0, unit, f"{text}, at the end of the step (undelayed)", "output", "continuous",
+                           "calculated", **bounds))
+    for name in tuple(output_names(n)) + FRAME_CHANNELS:
+        unit, text, bounds = texts[name]
+        for k in range(1, K + 1):
+            specs.append(_real(frame_name(name, k), 0.0, unit, f"{text}, sample {k} of {K}", "output", "continuous",
+                               "calculated", **bounds))
     return specs
 
 
-def sensor_variables(gearset: GearSet) -> list[VariableSpec]:
+def sensor_variables(gearset: GearSet, frame_size: int = 1) -> list[VariableSpec]:
     """Variables of the RingSensor FMU, start values from ``gearset``.
 
     Outputs are ``initial="calculated"`` (computed from the inputs at
-    fmi2ExitInitializationMode), so they declare no start value.
+    fmi2ExitInitializationMode), so they declare no start value.  With
+    ``frame_size`` K > 1 the inputs ``carrier_angle``, ``v_i`` and outputs
+    ``signal``, ``mf_i`` are frames ``name[k]``, k = 1..K, each sample
+    computed from the inputs of the same k, plus the constant ``frame_size``.
     """
+    K = _check_frame_size(frame_size)
     s = gearset.sensor
     n = gearset.geometry.planets
+
+    def names(name):
+        return [name] if K == 1 else [frame_name(name, k) for k in range(1, K + 1)]
+
+    def sample(text, name):
+        return text if K == 1 else f"{text}, sample {name.rpartition('[')[2].rstrip(']')} of {K}"
+
     specs = [
         _integer("planets", n, "number of planets, fixed at build", "local", "constant", min=1),
         _real("ring_radius", s.ring_radius, "m", "R_r of the paper's eq. (1)-(3), > carrier_radius", **_POSITIVE),
@@ -263,19 +351,111 @@ def sensor_variables(gearset: GearSet) -> list[VariableSpec]:
         _real("hann_alpha", s.hann_alpha, "1", "hann window value at closest approach", **_NONNEGATIVE),
         _real("hann_beta", s.hann_beta, "1", "hann window depth: alpha*(1 - beta) at the farthest position",
               min=0.0, max=1.0),
-        _real("carrier_angle", 0.0, "rad", "carrier angle in the fixed frame", "input", "continuous"),
     ]
+    if K > 1:
+        specs.insert(1, _integer("frame_size", K, "samples per communication step K, fixed at build", "local", "constant", min=1))
     specs += [
-        _real(f"v_{i}", 0.0, "m/s2", f"carrier-frame vibration V_{i} modulated by planet {i}'s window", "input", "continuous")
-        for i in range(1, n + 1)
+        _real(name, 0.0, "rad", sample("carrier angle in the fixed frame", name), "input", "continuous")
+        for name in names("carrier_angle")
     ]
-    specs.append(_real("signal", 0.0, "m/s2", "transducer acceleration, eq. (3) scaled by (R_r - R_c)", "output",
-                       "continuous", "calculated"))
+    for i in range(1, n + 1):
+        specs += [
+            _real(name, 0.0, "m/s2", sample(f"carrier-frame vibration V_{i} modulated by planet {i}'s window", name),
+                  "input", "continuous")
+            for name in names(f"v_{i}")
+        ]
     specs += [
-        _real(f"mf_{i}", 0.0, "1/m", f"modulation function of planet {i}", "output", "continuous", "calculated")
-        for i in range(1, n + 1)
+        _real(name, 0.0, "m/s2", sample("transducer acceleration, eq. (3) scaled by (R_r - R_c)", name), "output",
+              "continuous", "calculated")
+        for name in names("signal")
     ]
+    for i in range(1, n + 1):
+        specs += [
+            _real(name, 0.0, "1/m", sample(f"modulation function of planet {i}", name), "output", "continuous",
+                  "calculated")
+            for name in names(f"mf_{i}")
+        ]
     return specs
+
+
+def frame_size_from_resources(resources: str | Path | None) -> int:
+    """The build-time frame size K an FMU's resources record (1 if absent)."""
+    if resources is None:
+        return 1
+    path = Path(resources) / FRAME_FILE
+    if not path.exists():
+        return 1
+    return _check_frame_size(int(path.read_text(encoding="utf-8").strip()))
+
+
+def frame_connections(coupling: str, planets: int, frame_size: int) -> list[tuple[str, str]]:
+    """(gearbox output, sensor input) pairs wiring FMUs of ``frame_size`` K, every sample k.
+
+    For K = 1 :func:`planetfmu.signals.sensor.sensor_connections`; for K > 1
+    each of its pairs for k = 1..K, the gearbox's ``carrier_angle_frame[k]``
+    (the angle of sample k, delayed like the vibration) feeding the sensor's
+    ``carrier_angle[k]``.
+    """
+    from ..signals.couplings import sensor_connections
+
+    pairs = sensor_connections(coupling, planets)
+    if frame_size == 1:
+        return pairs
+    rename = {"carrier_angle": "carrier_angle_frame"}
+    return [
+        (frame_name(rename.get(source, source), k), frame_name(target, k))
+        for source, target in pairs
+        for k in range(1, frame_size + 1)
+    ]
+
+
+def frame_outputs(frame) -> list[float]:
+    """A :class:`~planetfmu.runs.stream.StreamFrame`'s samples in the order of :func:`frame_names`.
+
+    The engine channels (ChannelLayout order), then ``carrier_angle_frame``,
+    each channel's K samples together: the values of
+    ``frame_names(output_names(N) + FRAME_CHANNELS, K)``.
+    """
+    import numpy as np
+
+    return np.column_stack([frame.values, frame.carrier_angle_frame]).T.ravel().tolist()
+
+
+def initial_frame_outputs(outputs, frame_size: int) -> list[float]:
+    """Frame outputs before the first step: every sample holds ``outputs``' point values at the start.
+
+    ``outputs`` is a :class:`~planetfmu.runs.stream.StreamOutputs`; the
+    order is that of :func:`frame_outputs`.
+    """
+    values = list(outputs.values.tolist()) + [outputs.carrier_angle]
+    return [value for value in values for _ in range(frame_size)]
+
+
+def check_frame_inputs(angles, vibrations) -> None:
+    """Refuse sensor frame inputs that are not finite numbers, naming the first one (e.g. ``v_2[3]``).
+
+    Parameters
+    ----------
+    angles : ndarray (K,)
+        ``carrier_angle[k]`` (rad).
+    vibrations : ndarray (K, N)
+        ``v_i[k]`` (m/s^2).
+
+    Raises
+    ------
+    InputError
+    """
+    import numpy as np
+
+    from ..config.checks import require_finite
+
+    if np.all(np.isfinite(angles)) and np.all(np.isfinite(vibrations)):
+        return
+    for k, angle in enumerate(angles, start=1):
+        require_finite(frame_name("carrier_angle", k), float(angle))
+    for i in range(vibrations.shape[1]):
+        for k, value in enumerate(vibrations[:, i], start=1):
+            require_finite(frame_name(f"v_{i + 1}", k), float(value))
 
 
 @dataclass(frozen=True)
@@ -325,11 +505,13 @@ def default_experiment(gearset: GearSet) -> dict:
     return experiment
 
 
-def declarations(name: str, gearset: GearSet) -> FmuDeclarations | None:
-    """What the FMU ``name`` ("PlanetaryGearbox" or "RingSensor") declares for ``gearset``; None for another name."""
+def declarations(name: str, gearset: GearSet, frame_size: int = 1) -> FmuDeclarations | None:
+    """What the FMU ``name`` ("PlanetaryGearbox" or "RingSensor") of ``frame_size`` K declares for ``gearset``; None for another name."""
     if name not in _VARIABLES:
         return None
-    return FmuDeclarations(_VARIABLES[name](gearset), dict(_CAPABILITIES[name]), default_experiment(gearset))
+    experiment = default_experiment(gearset)
+    experiment["stepSize"] = frame_size * PAPER_STEP  # K samples of the paper's 50 kHz per step
+    return FmuDeclarations(_VARIABLES[name](gearset, frame_size), dict(_CAPABILITIES[name]), experiment)
 
 
 def fmu_name(field: str | None) -> str | None:

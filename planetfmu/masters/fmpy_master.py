@@ -15,6 +15,15 @@ lag by D = ``acquisition_delay_steps`` (read from the gearbox after
 initialisation); the master labels the outputs after
 the step ending at t_k with t_{k-D} and runs D steps past the end, which
 reproduces simulate()'s zero-delay record.
+
+With ``frame_size`` K > 1 the master runs FMUs built with that frame size
+(``PlanetaryGearbox_K<K>.fmu``, docs/fmu.md, 'Frames') at the communication
+step H = ``step``: each step yields K samples of the record at the sample
+rate K/H.  The inputs are sampled from the schedule at the communication
+points m*H and held over the step.  Frame sample j (0-based over the run) is
+the record's sample j + 1 - D, D = ``acquisition_delay_samples`` read from
+the gearbox (0 without anti-aliasing, where sample 0 is the initialised
+state); the master runs until the last sample is out.
 """
 
 from __future__ import annotations
@@ -29,7 +38,10 @@ from ..dynamics.channels import ChannelLayout
 from ..signals.sensor import sensor_connections
 from .records import record_from_outputs
 from .fmu_instance import FmuInstance
-from ..fmi.variables import gearbox_variables, sensor_variables, WINDOW_CODES
+from ..errors import InputError
+from ..fmi.variables import (
+    FRAME_CHANNELS, WINDOW_CODES, frame_connections, frame_names, gearbox_variables, sensor_variables,
+)
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
 from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
@@ -55,6 +67,8 @@ def iter_run(
     fmus: tuple[Path, Path] | None = None,
     chunk_samples: int = 8192,
     progress: bool = False,
+    frame_size: int = 1,
+    step: float | None = None,
 ) -> Iterator[Record]:
     """Co-simulate the two FMUs with fmpy and yield the record in chunks.
 
@@ -68,6 +82,14 @@ def iter_run(
         Where the FMUs are built (only if their sources or gear set changed).
     fmus : (Path, Path), optional
         Gearbox and sensor FMUs with the same variables to run instead.
+    frame_size : int
+        Samples per communication step K (-): K = 1 (default) runs today's
+        FMUs, one sample per step of 1/``sample_rate``; K > 1 the FMUs built
+        with that frame size, whose record comes at K/``step``.
+    step : float, optional
+        Communication step H (s) for K > 1; default K/``sample_rate``.  Given,
+        ``sample_rate`` becomes K/H (a ``sample_rate`` other than the default
+        must then agree with it).
 
     Returns
     -------
@@ -80,6 +102,13 @@ def iter_run(
     FmuError
         If an FMU call fails (with the FMU's logged message).
     """
+    if frame_size != 1 or step is not None:
+        yield from _iter_frames(
+            gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, coupling=coupling,
+            antialias=antialias, inputs=inputs, fmu_dir=fmu_dir, fmus=fmus, chunk_samples=chunk_samples,
+            progress=progress, frame_size=frame_size, step=step,
+        )
+        return
     inputs, total, fs = prepare_run(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
@@ -149,9 +178,135 @@ def iter_run(
             sensor.close()
 
 
-def _built(gearset: GearSet, fmu_dir) -> tuple[Path, Path]:
-    built = build_fmus(gearset, fmu_dir)
+def _built(gearset: GearSet, fmu_dir, frame_size: int = 1) -> tuple[Path, Path]:
+    built = build_fmus(gearset, fmu_dir, frame_size=frame_size)
     return built.gearbox, built.sensor
+
+
+def frame_run_options(frame_size, step, sample_rate) -> tuple[int, float, float]:
+    """(K, H in s, sample rate K/H in Hz) of a frame run, or InputError naming the option and rule.
+
+    ``step`` None: H = K/``sample_rate``.  Both given: ``sample_rate`` must be
+    the default or K/H (to 1e-9).
+    """
+    if isinstance(frame_size, bool) or not isinstance(frame_size, (int, np.integer)) or frame_size < 1:
+        raise InputError(f"frame_size must be an integer >= 1 (samples per communication step), got {frame_size!r}")
+    K = int(frame_size)
+    if step is None:
+        if not (np.isfinite(sample_rate) and sample_rate > 0):
+            raise InputError(f"sample_rate must be a finite number > 0 Hz, got {sample_rate!r}")
+        return K, K / float(sample_rate), float(sample_rate)
+    if isinstance(step, bool) or not isinstance(step, (int, float, np.floating)) or not (np.isfinite(step) and step > 0):
+        raise InputError(f"step must be a finite number > 0 s (the communication step), got {step!r}")
+    fs = K / float(step)
+    if sample_rate != DEFAULT_SAMPLE_RATE and abs(sample_rate - fs) > 1e-9 * fs:
+        raise InputError(
+            f"sample_rate must be frame_size/step = {K}/{step!r} s = {fs!r} Hz when step is given, got {sample_rate!r}"
+        )
+    return K, float(step), fs
+
+
+def fmu_frame_size(instance: FmuInstance) -> int:
+    """The frame size K an FMU declares (its constant ``frame_size``; 1 if it has none)."""
+    variable = instance.variables.get("frame_size")
+    return 1 if variable is None else int(variable.start)
+
+
+def _iter_frames(
+    gearset, *, duration, revolutions, sample_rate, coupling, antialias, inputs, fmu_dir, fmus, chunk_samples,
+    progress, frame_size, step,
+) -> Iterator[Record]:
+    """:func:`iter_run` for FMUs of frame size K: K samples of the record per communication step."""
+    K, H, fs = frame_run_options(frame_size, step, sample_rate)
+    inputs, total, fs = prepare_run(
+        gearset, duration=duration, revolutions=revolutions, sample_rate=fs,
+        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
+    )
+    gearbox_path, sensor_path = fmus if fmus is not None else _built(gearset, fmu_dir, K)
+    n = gearset.geometry.planets
+    layout = ChannelLayout(n)
+    channels = layout.names + list(FRAME_CHANNELS)  # gearbox frame rows, in this order
+    gb_names = frame_names(channels, K)
+    se_out_names = frame_names(["signal"] + [f"mf_{i}" for i in range(1, n + 1)], K)
+    wiring = frame_connections(coupling, n, K)
+    position = {name: i for i, name in enumerate(gb_names)}
+    wired = np.array([position[source] for source, _ in wiring])  # gearbox value feeding each sensor input
+    se_in_names = [target for _, target in wiring]
+    gearbox = FmuInstance(gearbox_path, "gearbox")
+    sensor = None
+    bar = None
+    try:
+        sensor = FmuInstance(sensor_path, "sensor")
+        for instance in (gearbox, sensor):
+            if fmu_frame_size(instance) != K:
+                raise InputError(
+                    f"{instance.path.name} has frame_size {fmu_frame_size(instance)}, the run's frame_size is {K} "
+                    f"(build it with build_fmus(..., frame_size={K}))"
+                )
+        speeds, torques = inputs.at(np.arange(total) / fs)
+        gb_params = _parameters(gearbox_variables(gearset, K))
+        gb_params["antialias"] = bool(antialias)
+        se_params = _parameters(sensor_variables(gearset, K))
+        se_params["window"] = WINDOW_CODES[gearset.sensor.window]
+        gb_out = gearbox.refs(gb_names)
+        gb_in = gearbox.refs(["input_speed", "input_torque"])
+        se_in = sensor.refs(se_in_names)
+        se_out = sensor.refs(se_out_names)
+        # The inputs at the communication points m*H (the record's sample m*K), beyond the record its last.
+        step_inputs = lambda m: (float(speeds[min(m * K, total - 1)]), float(torques[min(m * K, total - 1)]))  # noqa: E731
+
+        gearbox.initialise(dict(gb_params, **dict(zip(("input_speed", "input_torque"), step_inputs(0)))))
+        gb_values = np.array(gearbox.call(gearbox.fmu.getReal, gb_out))
+        sensor.initialise({**se_params, **dict(zip(se_in_names, gb_values[wired].tolist()))})
+        delay = gearbox.integer("acquisition_delay_samples")
+
+        def block(gb_values, se_values):  # (K, columns): the gearbox rows then the sensor rows, sample by sample
+            return np.concatenate([gb_values.reshape(-1, K), np.asarray(se_values).reshape(-1, K)]).T
+
+        names = channels + ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+        blocks: list[np.ndarray] = []
+        pending = 0  # samples in blocks
+        first_label = 0
+        if delay == 0:  # sample 0: the initialised state (every sample of the frame holds it)
+            blocks.append(block(gb_values, sensor.call(sensor.fmu.getReal, se_out))[-1:])
+            pending = 1
+        bar = sample_progress(total, "cosim", progress)
+        steps = -(-(total + delay - 1) // K)  # frame samples j = 0..total+D-2 are needed
+        for m in range(steps):
+            t = m * H
+            gearbox.fmu.setReal(gb_in, list(step_inputs(m)))
+            gearbox.call(gearbox.fmu.doStep, t, H)
+            gb_values = np.array(gearbox.fmu.getReal(gb_out))
+            sensor.fmu.setReal(se_in, gb_values[wired].tolist())
+            sensor.call(sensor.fmu.doStep, t, H)
+            rows = block(gb_values, sensor.fmu.getReal(se_out))
+            labels = m * K + np.arange(K) + 1 - delay  # the record sample of each frame sample
+            keep = (labels >= 0) & (labels < total)
+            if keep.any():
+                blocks.append(rows[keep])
+                pending += int(keep.sum())
+            while pending >= chunk_samples:
+                data = np.concatenate(blocks)
+                yield _frame_record(names, n, data[:chunk_samples], first_label, fs, speeds, torques)
+                bar.update(chunk_samples)
+                first_label += chunk_samples
+                blocks, pending = [data[chunk_samples:]], pending - chunk_samples
+        if pending:
+            yield _frame_record(names, n, np.concatenate(blocks), first_label, fs, speeds, torques)
+            bar.update(pending)
+    finally:
+        if bar is not None:
+            bar.close()
+        gearbox.close()
+        if sensor is not None:
+            sensor.close()
+
+
+def _frame_record(names, planets, data, first, fs, speeds, torques) -> Record:
+    columns = dict(zip(names, data.T))
+    columns["carrier_angle"] = columns["carrier_angle_frame"]  # the angle of each sample's instant
+    index = first + np.arange(len(data))
+    return record_from_outputs(columns, planets, index, fs, speeds, torques)
 
 
 def _record(names, planets, rows, first, fs, speeds, torques) -> Record:
