@@ -90,6 +90,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
     p.add_argument("--master", choices=MASTERS, default="fmpy",
                    help="co-simulation engine (default fmpy); ssp (fmpy's SSP runner) takes constant inputs only")
+    p.add_argument("--frame-size", type=int, default=1, metavar="K",
+                   help="samples per communication step: run the FMUs built with --frame-size K (default 1; fmpy or libcosim)")
+    p.add_argument("--step", type=float, metavar="H",
+                   help="communication step in s; the record's sample rate is then K/H (default K/--sample-rate)")
 
     p = sub.add_parser("build-fmus", help="build PlanetaryGearbox.fmu and RingSensor.fmu")
     config_option(p)
@@ -97,8 +101,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="rebuild even if nothing changed")
     p.add_argument("--system", action="store_true", help="also write OspSystemStructure_*.xml and PlanetaryChain_*.ssp")
     p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE, metavar="HZ",
-                   help="communication rate the system files state (default 50000)")
+                   help="sample rate the system files' step gives, K/step (default 50000)")
     p.add_argument("--no-antialias", action="store_true", help="system files set the gearbox's antialias to false")
+    p.add_argument("--frame-size", type=int, default=1, metavar="K",
+                   help="samples per communication step, fixed at build (default 1: scalar outputs)")
+    p.add_argument("--step", type=float, metavar="H",
+                   help="communication step the system files state, in s (default K/--sample-rate)")
 
     p = sub.add_parser("paper", help="reproduce the paper's figures and Table 3 through the FMUs")
     config_option(p)
@@ -230,7 +238,24 @@ def _simulate(args) -> None:
 def _cosim(args) -> None:
     from .masters import iter_cosimulation
 
-    _run_to_csv(args, iter_cosimulation, fmu_dir=args.fmu_dir, master=args.master)
+    extra = {}
+    if args.frame_size != 1 or args.step is not None:
+        if args.frame_size < 1:
+            raise InputError(f"--frame-size must be an integer >= 1 (samples per step), got {args.frame_size}")
+        if args.frame_size > 1 and args.master == "ssp":
+            raise InputError(f"--frame-size {args.frame_size} needs --master fmpy or libcosim (the ssp master runs K = 1 FMUs only)")
+        if args.step is not None:
+            if not (math.isfinite(args.step) and args.step > 0):
+                raise InputError(f"--step must be a finite number > 0 s, got {args.step!r}")
+            rate = args.frame_size / args.step
+            if args.sample_rate != DEFAULT_SAMPLE_RATE and abs(args.sample_rate - rate) > 1e-9 * rate:
+                raise InputError(
+                    f"--sample-rate must be --frame-size/--step = {rate:g} Hz when --step is given, got {args.sample_rate:g}"
+                )
+            args.sample_rate = rate  # the record's rate, K samples per step
+        if args.master != "ssp":
+            extra = dict(frame_size=args.frame_size, step=args.step)
+    _run_to_csv(args, iter_cosimulation, fmu_dir=args.fmu_dir, master=args.master, **extra)
 
 
 def _build_fmus(args) -> None:
@@ -238,15 +263,23 @@ def _build_fmus(args) -> None:
     from .fmi.system_files import check_nanosecond_step, write_system_files
 
     gearset = load_config(args.config)
-    built = build_fmus(gearset, args.out, force=args.force)
+    built = build_fmus(gearset, args.out, force=args.force, frame_size=args.frame_size)
     for path in (built.gearbox, built.sensor):
         state = "built" if path.stem in built.rebuilt else "up to date"
         print(f"{path} ({state})")
     if args.system:
-        if not (math.isfinite(args.sample_rate) and args.sample_rate > 0):
+        if args.step is not None:
+            if not (math.isfinite(args.step) and args.step > 0):
+                raise InputError(f"--step must be a finite number > 0 s, got {args.step!r}")
+            rate = 1.0 / args.step  # the communication rate
+        elif not (math.isfinite(args.sample_rate) and args.sample_rate > 0):
             raise InputError(f"--sample-rate must be a finite number > 0 Hz, got {args.sample_rate!r}")
-        step = check_nanosecond_step(args.sample_rate) * 1e-9
-        for path in write_system_files(gearset, args.out, step_size=step, antialias=not args.no_antialias):
+        else:
+            rate = args.sample_rate / args.frame_size
+        step = check_nanosecond_step(rate) * 1e-9
+        for path in write_system_files(
+            gearset, args.out, step_size=step, antialias=not args.no_antialias, frame_size=args.frame_size
+        ):
             print(path)
 
 

@@ -22,6 +22,7 @@ from planetfmu.dynamics.kinematics import carrier_speed  # noqa: E402
 from planetfmu.errors import ConfigError, FmuError, InputError  # noqa: E402
 from planetfmu.fmi.build import build_fmus  # noqa: E402
 from planetfmu.fmi.variables import declarations, gearbox_variables, sensor_variables  # noqa: E402
+from planetfmu.fmi.system_files import SSD_NAMESPACES  # noqa: E402
 from planetfmu.masters import cosimulate  # noqa: E402
 from planetfmu.masters.fmu_instance import FmuInstance  # noqa: E402
 
@@ -122,6 +123,50 @@ def test_fmpy_master_frames_are_simulate_at_k_over_h(fmu_dir, K, antialias, coup
     assert np.max(np.abs(record.carrier_angle - batch.carrier_angle)) < 1e-12
     # The schedule did change inside the compared record.
     assert record.input_speed[0] == SPEED and record.input_speed[-1] == 0.9 * SPEED
+
+
+@pytest.mark.parametrize("coupling", ["paper", "per-planet"])
+@pytest.mark.parametrize("antialias", [False, True], ids=["point", "antialias"])
+@pytest.mark.parametrize("K", [5, 50])
+def test_libcosim_frames_are_simulate_at_k_over_h(fmu_dir, K, antialias, coupling):
+    pytest.importorskip("libcosimpy")
+    record = cosimulate(
+        GEARSET, master="libcosim", duration=DURATION, frame_size=K, step=STEP, antialias=antialias,
+        coupling=coupling, inputs=SCHEDULE, fmu_dir=fmu_dir, chunk_samples=77,
+    )
+    batch = pf.simulate(GEARSET, duration=DURATION, sample_rate=K / STEP, antialias=antialias, coupling=coupling,
+                        inputs=SCHEDULE)
+    np.testing.assert_array_equal(record.time, batch.time)
+    for column in ("signal", "ring_acc_y", "v", "ring_mesh_force", "mf"):
+        assert _relative_rms(getattr(record, column), getattr(batch, column)) < 1e-9, column
+    assert np.max(np.abs(record.carrier_angle - batch.carrier_angle)) < 1e-12
+
+
+def test_system_files_connect_every_sample(fmu_dir, tmp_path):
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from planetfmu.cli import main
+
+    out = tmp_path / "fmus"
+    assert main(["build-fmus", "--frame-size", "5", "--system", "--step", "1e-3", "--out", str(out)]) == 0
+    gearbox, sensor = _names(out / "PlanetaryGearbox_K5.fmu"), _names(out / "RingSensor_K5.fmu")
+    osp_ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
+    for coupling, source in (("paper", "ring_acc_y"), ("per-planet", "v_2")):
+        root = ET.parse(out / f"OspSystemStructure_{coupling}_K5.xml").getroot()
+        assert root.find("o:BaseStepSize", osp_ns).text == "0.001"
+        assert [s.get("source") for s in root.iter(f"{{{osp_ns['o']}}}Simulator")] == [
+            "PlanetaryGearbox_K5.fmu", "RingSensor_K5.fmu"]
+        links = [[v.get("name") for v in link] for link in root.iter(f"{{{osp_ns['o']}}}VariableConnection")]
+        assert len(links) == (N + 1) * 5
+        assert all(a in gearbox and b in sensor for a, b in links)
+        assert ["carrier_angle_frame[3]", "carrier_angle[3]"] in links and [f"{source}[5]", "v_2[5]"] in links
+        with zipfile.ZipFile(out / f"PlanetaryChain_{coupling}_K5.ssp") as archive:
+            ssd = ET.fromstring(archive.read("SystemStructure.ssd"))
+            assert "resources/PlanetaryGearbox_K5.fmu" in archive.namelist()
+        d = f"{{{SSD_NAMESPACES['ssd']}}}"
+        pairs = [(c.get("startConnector"), c.get("endConnector")) for c in ssd.iter(f"{d}Connection")]
+        assert sorted(map(list, pairs)) == sorted(links)
 
 
 class _PlainFmu:
@@ -270,3 +315,36 @@ def test_k1_is_todays_interface_and_kept_apart_from_frames(fmu_dir):
     assert list(_names(built.gearbox)) == names
     again = build_fmus(GEARSET, fmu_dir, frame_size=5)
     assert again.rebuilt == ()
+
+
+def test_cli_cosim_frames_equal_simulate_at_k_over_h(fmu_dir, tmp_path):
+    from planetfmu.cli import main
+    from planetfmu.runs.record_io import read_record
+
+    cosim, batch = tmp_path / "cosim.npz", tmp_path / "simulate.npz"
+    assert main(["cosim", "--frame-size", "5", "--step", "1e-3", "--duration", "0.01", "--fmu-dir", str(fmu_dir),
+                 "--out", str(cosim)]) == 0
+    assert main(["simulate", "--sample-rate", "5000", "--duration", "0.01", "--out", str(batch)]) == 0
+    record, expected = read_record(cosim), read_record(batch)
+    assert record.sample_rate == expected.sample_rate == 5000.0
+    assert record.columns["time"].size == expected.columns["time"].size == 50
+    assert _relative_rms(record.columns["signal"], expected.columns["signal"]) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["cosim", "--frame-size", "5", "--master", "ssp"], "--frame-size 5 needs --master fmpy or libcosim"),
+        (["cosim", "--frame-size", "0"], "--frame-size must be an integer >= 1"),
+        (["cosim", "--frame-size", "5", "--step", "0"], "--step must be a finite number > 0 s"),
+        (["cosim", "--frame-size", "5", "--step", "1e-3", "--sample-rate", "1000"], "--sample-rate must be --frame-size/--step"),
+        (["build-fmus", "--frame-size", "0"], "frame_size must be an integer >= 1"),
+    ],
+)
+def test_cli_frame_options_are_checked_by_name(tmp_path, capsys, argv, message):
+    from planetfmu.cli import main
+
+    extra = ["--out", str(tmp_path / "fmus")] if argv[0] == "build-fmus" else [
+        "--duration", "0.002", "--fmu-dir", str(tmp_path), "--out", str(tmp_path / "r.csv")]
+    assert main(argv + extra) != 0
+    assert message in capsys.readouterr().err

@@ -20,6 +20,13 @@ values).  The sensor's outputs and every gearbox output of the record
 (carrier angle and the engine channels) are declared as connectors, connected
 or not, so that fmpy's SSP runner records them
 (:mod:`planetfmu.masters.ssp_master` builds its record from them).
+
+For FMUs of frame size K > 1 (``write_system_files(..., frame_size=K)``) the
+files name ``PlanetaryGearbox_K<K>.fmu`` and ``RingSensor_K<K>.fmu`` and
+connect every sample k: ``carrier_angle_frame[k]`` to ``carrier_angle[k]``
+and the coupling's sources ``name[k]`` to ``v_i[k]``
+(:func:`planetfmu.fmi.variables.frame_connections`); files of K > 1 carry a
+``_K<K>`` suffix so that they sit beside those of K = 1.
 """
 
 from __future__ import annotations
@@ -31,9 +38,11 @@ from xml.dom import minidom
 
 from ..config import GearSet
 from ..errors import InputError
-from .variables import VariableSpec, gearbox_variables, sensor_variables
+from .variables import (
+    FRAME_CHANNELS, VariableSpec, fmu_file_name, frame_connections, frame_names, gearbox_variables, sensor_variables,
+)
 from ..dynamics.channels import ChannelLayout
-from ..signals.sensor import COUPLINGS, sensor_connections
+from ..signals.sensor import COUPLINGS
 
 __all__ = ["write_system_files", "osp_structure", "check_nanosecond_step", "SSD_NAMESPACES"]
 
@@ -74,14 +83,21 @@ def osp_structure(
     planets: int,
     step_size: float,
     antialias: bool,
-    gearbox_source: str = "PlanetaryGearbox.fmu",
-    sensor_source: str = "RingSensor.fmu",
+    gearbox_source: str | None = None,
+    sensor_source: str | None = None,
+    frame_size: int = 1,
 ) -> bytes:
-    """An OspSystemStructure document for one coupling (FMU sources relative to it, or absolute)."""
-    return _osp_structure(coupling, planets, step_size, antialias, gearbox_source, sensor_source)
+    """An OspSystemStructure document for one coupling (FMU sources relative to it, or absolute).
+
+    ``step_size`` is the communication step (s); ``frame_size`` K > 1
+    connects every sample k of the frame FMUs (default sources their file names).
+    """
+    return _osp_structure(coupling, planets, step_size, antialias, gearbox_source, sensor_source, frame_size)
 
 
-def _osp_structure(coupling, planets, step_size, antialias, gearbox_source="PlanetaryGearbox.fmu", sensor_source="RingSensor.fmu") -> bytes:
+def _osp_structure(coupling, planets, step_size, antialias, gearbox_source=None, sensor_source=None, frame_size=1) -> bytes:
+    gearbox_source = gearbox_source or fmu_file_name("PlanetaryGearbox", frame_size)
+    sensor_source = sensor_source or fmu_file_name("RingSensor", frame_size)
     ET.register_namespace("", _OSP_NAMESPACE)
     q = lambda tag: f"{{{_OSP_NAMESPACE}}}{tag}"  # noqa: E731
     root = ET.Element(q("OspSystemStructure"), version="0.1")
@@ -95,7 +111,7 @@ def _osp_structure(coupling, planets, step_size, antialias, gearbox_source="Plan
     ET.SubElement(value, q("Boolean"), value="true" if antialias else "false")
     ET.SubElement(simulators, q("Simulator"), name=SENSOR, source=sensor_source, stepSize=repr(step_size))
     links = ET.SubElement(root, q("Connections"))
-    for source, target in sensor_connections(coupling, planets):
+    for source, target in frame_connections(coupling, planets, frame_size):
         link = ET.SubElement(links, q("VariableConnection"))
         ET.SubElement(link, q("Variable"), simulator=GEARBOX, name=source)
         ET.SubElement(link, q("Variable"), simulator=SENSOR, name=target)
@@ -118,7 +134,7 @@ def _parameter_set(specs: list[VariableSpec], overrides: dict) -> bytes:
     return _pretty(root)
 
 
-def _ssd(gearset: GearSet, coupling: str) -> bytes:
+def _ssd(gearset: GearSet, coupling: str, frame_size: int = 1) -> bytes:
     for prefix, uri in SSD_NAMESPACES.items():
         ET.register_namespace(prefix, uri)
     d = lambda tag: f"{{{SSD_NAMESPACES['ssd']}}}{tag}"  # noqa: E731
@@ -126,15 +142,20 @@ def _ssd(gearset: GearSet, coupling: str) -> bytes:
     root = ET.Element(d("SystemStructureDescription"), version="1.0", name=f"PlanetaryChain_{coupling}")
     system = ET.SubElement(root, d("System"), name="chain")
     elements = ET.SubElement(system, d("Elements"))
-    pairs = sensor_connections(coupling, gearset.geometry.planets)
-    gearbox_outputs = ["carrier_angle"] + ChannelLayout(gearset.geometry.planets).names
+    n = gearset.geometry.planets
+    pairs = frame_connections(coupling, n, frame_size)
+    sensor_outputs = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+    if frame_size == 1:
+        gearbox_outputs = ["carrier_angle"] + ChannelLayout(n).names
+    else:
+        gearbox_outputs = frame_names(ChannelLayout(n).names + list(FRAME_CHANNELS), frame_size)
+        sensor_outputs = frame_names(sensor_outputs, frame_size)
     for name, source, kinds in (
-        (GEARBOX, "resources/PlanetaryGearbox.fmu", [(n, "output") for n in gearbox_outputs]),
+        (GEARBOX, f"resources/{fmu_file_name('PlanetaryGearbox', frame_size)}", [(n, "output") for n in gearbox_outputs]),
         (
             SENSOR,
-            "resources/RingSensor.fmu",
-            [(target, "input") for _, target in pairs]
-            + [(name, "output") for name in ["signal"] + [f"mf_{i}" for i in range(1, gearset.geometry.planets + 1)]],
+            f"resources/{fmu_file_name('RingSensor', frame_size)}",
+            [(target, "input") for _, target in pairs] + [(name, "output") for name in sensor_outputs],
         ),
     ):
         component = ET.SubElement(elements, d("Component"), name=name, source=source, type="application/x-fmu-sharedlibrary")
@@ -153,26 +174,35 @@ def _ssd(gearset: GearSet, coupling: str) -> bytes:
 
 
 def write_system_files(
-    gearset: GearSet, fmu_dir: str | Path, *, step_size: float = 2e-5, antialias: bool = False
+    gearset: GearSet, fmu_dir: str | Path, *, step_size: float = 2e-5, antialias: bool = False, frame_size: int = 1
 ) -> list[Path]:
     """Write the OSP structures and SSP packages of both couplings into ``fmu_dir``.
 
-    ``fmu_dir`` must hold PlanetaryGearbox.fmu and RingSensor.fmu (see
+    ``fmu_dir`` must hold the FMUs of ``frame_size`` K (PlanetaryGearbox.fmu
+    and RingSensor.fmu for K = 1, ``*_K<K>.fmu`` otherwise; see
     :func:`planetfmu.fmi.build.build_fmus`).  ``step_size`` (s) is the
     communication step the descriptions state; ``antialias`` the gearbox's
-    acquisition setting.  Returns the written paths.
+    acquisition setting.  Files of K > 1 are named with a ``_K<K>`` suffix.
+    Returns the written paths.
     """
     fmu_dir = Path(fmu_dir)
+    suffix = "" if frame_size == 1 else f"_K{frame_size}"
+    gearbox_fmu, sensor_fmu = fmu_file_name("PlanetaryGearbox", frame_size), fmu_file_name("RingSensor", frame_size)
     written = []
     for coupling in COUPLINGS:
-        osp = fmu_dir / f"OspSystemStructure_{coupling}.xml"
-        osp.write_bytes(_osp_structure(coupling, gearset.geometry.planets, step_size, antialias))
-        ssp = fmu_dir / f"PlanetaryChain_{coupling}.ssp"
+        osp = fmu_dir / f"OspSystemStructure_{coupling}{suffix}.xml"
+        osp.write_bytes(
+            _osp_structure(coupling, gearset.geometry.planets, step_size, antialias, frame_size=frame_size)
+        )
+        ssp = fmu_dir / f"PlanetaryChain_{coupling}{suffix}.ssp"
         with zipfile.ZipFile(ssp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr("SystemStructure.ssd", _ssd(gearset, coupling))
-            archive.writestr(f"resources/{GEARBOX}.ssv", _parameter_set(gearbox_variables(gearset), {"antialias": antialias}))
-            archive.writestr(f"resources/{SENSOR}.ssv", _parameter_set(sensor_variables(gearset), {}))
-            archive.write(fmu_dir / "PlanetaryGearbox.fmu", "resources/PlanetaryGearbox.fmu")
-            archive.write(fmu_dir / "RingSensor.fmu", "resources/RingSensor.fmu")
+            archive.writestr("SystemStructure.ssd", _ssd(gearset, coupling, frame_size))
+            archive.writestr(
+                f"resources/{GEARBOX}.ssv",
+                _parameter_set(gearbox_variables(gearset, frame_size), {"antialias": antialias}),
+            )
+            archive.writestr(f"resources/{SENSOR}.ssv", _parameter_set(sensor_variables(gearset, frame_size), {}))
+            archive.write(fmu_dir / gearbox_fmu, f"resources/{gearbox_fmu}")
+            archive.write(fmu_dir / sensor_fmu, f"resources/{sensor_fmu}")
         written += [osp, ssp]
     return written

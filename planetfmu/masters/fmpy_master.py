@@ -36,7 +36,7 @@ import numpy as np
 from ..config import GearSet
 from ..dynamics.channels import ChannelLayout
 from ..signals.sensor import sensor_connections
-from .records import record_from_outputs
+from .records import frame_run_options, record_from_outputs
 from .fmu_instance import FmuInstance
 from ..errors import InputError
 from ..fmi.variables import (
@@ -102,7 +102,9 @@ def iter_run(
     FmuError
         If an FMU call fails (with the FMU's logged message).
     """
-    if frame_size != 1 or step is not None:
+    if frame_size == 1 and step is not None:  # today's FMUs at the rate 1/step
+        sample_rate = frame_run_options(1, step, sample_rate)[2]
+    elif frame_size != 1:
         yield from _iter_frames(
             gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, coupling=coupling,
             antialias=antialias, inputs=inputs, fmu_dir=fmu_dir, fmus=fmus, chunk_samples=chunk_samples,
@@ -181,29 +183,6 @@ def iter_run(
 def _built(gearset: GearSet, fmu_dir, frame_size: int = 1) -> tuple[Path, Path]:
     built = build_fmus(gearset, fmu_dir, frame_size=frame_size)
     return built.gearbox, built.sensor
-
-
-def frame_run_options(frame_size, step, sample_rate) -> tuple[int, float, float]:
-    """(K, H in s, sample rate K/H in Hz) of a frame run, or InputError naming the option and rule.
-
-    ``step`` None: H = K/``sample_rate``.  Both given: ``sample_rate`` must be
-    the default or K/H (to 1e-9).
-    """
-    if isinstance(frame_size, bool) or not isinstance(frame_size, (int, np.integer)) or frame_size < 1:
-        raise InputError(f"frame_size must be an integer >= 1 (samples per communication step), got {frame_size!r}")
-    K = int(frame_size)
-    if step is None:
-        if not (np.isfinite(sample_rate) and sample_rate > 0):
-            raise InputError(f"sample_rate must be a finite number > 0 Hz, got {sample_rate!r}")
-        return K, K / float(sample_rate), float(sample_rate)
-    if isinstance(step, bool) or not isinstance(step, (int, float, np.floating)) or not (np.isfinite(step) and step > 0):
-        raise InputError(f"step must be a finite number > 0 s (the communication step), got {step!r}")
-    fs = K / float(step)
-    if sample_rate != DEFAULT_SAMPLE_RATE and abs(sample_rate - fs) > 1e-9 * fs:
-        raise InputError(
-            f"sample_rate must be frame_size/step = {K}/{step!r} s = {fs!r} Hz when step is given, got {sample_rate!r}"
-        )
-    return K, float(step), fs
 
 
 def fmu_frame_size(instance: FmuInstance) -> int:

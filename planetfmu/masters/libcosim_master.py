@@ -16,6 +16,14 @@ computed from the gearbox outputs of step j-1, so sample k takes the gearbox
 values of step k+D and the sensor values of step k+D+1.  With that, the record
 equals the fmpy master's (and :func:`planetfmu.runs.batch.simulate`'s).
 
+With ``frame_size`` K > 1 the chain of frame FMUs runs at the step H =
+``step`` with a connection for every sample k; step j's gearbox frame holds
+frame samples (j-1)*K .. j*K-1 and the sensor's frame of step j+1 is computed
+from it (Jacobi), so record sample i takes frame sample i - 1 + D
+(D = ``acquisition_delay_samples``) of the gearbox and the same sample one
+step later of the sensor; sample 0 without anti-aliasing is the initialised
+state.
+
 The execution, its observer and manipulator are released when the run ends,
 fails or is abandoned (see :func:`iter_run`).
 """
@@ -36,7 +44,8 @@ from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
 from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 from ..fmi.system_files import check_nanosecond_step, osp_structure
-from .records import record_from_outputs
+from ..fmi.variables import FRAME_CHANNELS, frame_names
+from .records import frame_run_options, record_from_outputs
 
 __all__ = ["iter_run", "libcosim_available"]
 
@@ -62,6 +71,8 @@ def iter_run(
     fmu_dir: str | Path = DEFAULT_FMU_DIR,
     chunk_samples: int = 8192,
     progress: bool = False,
+    frame_size: int = 1,
+    step: float | None = None,
 ) -> Iterator[Record]:
     """Co-simulate the two FMUs with libcosim and yield the record in chunks.
 
@@ -74,6 +85,10 @@ def iter_run(
         number of nanoseconds.
     fmu_dir : str or Path
         Where the FMUs are built (only if their sources or gear set changed).
+    frame_size, step
+        As :func:`planetfmu.masters.fmpy_master.iter_run`: K > 1 runs the
+        frame FMUs at the step H = ``step`` (a whole number of nanoseconds)
+        and yields the record at K/H.
 
     Returns
     -------
@@ -95,6 +110,15 @@ def iter_run(
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.WARNING)
+    if frame_size == 1 and step is not None:  # today's FMUs at the rate 1/step
+        sample_rate = frame_run_options(1, step, sample_rate)[2]
+    elif frame_size != 1:
+        yield from _iter_frames(
+            gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, coupling=coupling,
+            antialias=antialias, inputs=inputs, fmu_dir=fmu_dir, chunk_samples=chunk_samples, progress=progress,
+            frame_size=frame_size, step=step,
+        )
+        return
     inputs, total, fs = prepare_run(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
@@ -192,3 +216,116 @@ def iter_run(
         # (a traceback of a failed run keeps that frame alive).
         del execution, observer, override
 
+
+
+def _iter_frames(
+    gearset, *, duration, revolutions, sample_rate, coupling, antialias, inputs, fmu_dir, chunk_samples, progress,
+    frame_size, step,
+) -> Iterator[Record]:
+    """:func:`iter_run` for FMUs of frame size K > 1 (the module docstring gives the alignment)."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+
+    K, H, fs = frame_run_options(frame_size, step, sample_rate)
+    inputs, total, fs = prepare_run(
+        gearset, duration=duration, revolutions=revolutions, sample_rate=fs,
+        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
+    )
+    step_ns = check_nanosecond_step(1.0 / H)
+    built = build_fmus(gearset, fmu_dir, frame_size=K)
+    n = gearset.geometry.planets
+    private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
+    structure = private / "OspSystemStructure.xml"
+    structure.write_bytes(
+        osp_structure(
+            coupling, n, step_ns * 1e-9, antialias, str(built.gearbox.resolve()), str(built.sensor.resolve()),
+            frame_size=K,
+        )
+    )
+    try:
+        execution = CosimExecution.from_osp_config_file(str(structure))
+    except AssertionError as error:  # libcosimpy asserts instead of raising
+        raise FmuError(f"libcosim could not load the system: {error}") from None
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
+    observer = override = bar = None
+    try:
+        slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+        gearbox, sensor = slaves["gearbox"], slaves["sensor"]
+        refs = {
+            slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+            for slave, index in slaves.items()
+        }
+        gearbox_channels = ChannelLayout(n).names + list(FRAME_CHANNELS)
+        sensor_channels = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+        delay_ref = refs["gearbox"]["acquisition_delay_samples"]
+        steps_per_chunk = chunk_samples // K + 3
+        observer = CosimObserver.create_time_series(buffer_size=2 * steps_per_chunk + 64)
+        execution.add_observer(observer)
+        for name in frame_names(gearbox_channels, K):
+            observer.start_time_series(gearbox, refs["gearbox"][name], CosimVariableType.REAL)
+        for name in frame_names(sensor_channels, K):
+            observer.start_time_series(sensor, refs["sensor"][name], CosimVariableType.REAL)
+        observer.start_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
+        speeds, torques = inputs.at(np.arange(total) / fs)
+        input_refs = [refs["gearbox"]["input_speed"], refs["gearbox"]["input_torque"]]
+        execution.real_initial_value(gearbox, input_refs[0], float(speeds[0]))
+        execution.real_initial_value(gearbox, input_refs[1], float(torques[0]))
+        override = CosimManipulator.create_override()
+        execution.add_manipulator(override)
+        varying = not inputs.is_constant
+
+        def series(slave, name, first, count, kind="real"):
+            samples = observer.time_series_real_samples if kind == "real" else observer.time_series_integer_samples
+            _, steps, values = samples(slaves[slave], refs[slave][name], first, count + 1)  # one more: libcosimpy 0.0.6
+            steps, values = steps[:count], values[:count]
+            if len(steps) != count or steps[0] != first:
+                raise FmuError(
+                    f"libcosim observer returned {len(steps)} steps from {steps[:1]} for {first}..{first + count - 1}"
+                )
+            return np.asarray(values)
+
+        def frames(slave, channels, first, count):
+            """Channel -> its frame samples of steps first..first+count-1, step by step (count*K,)."""
+            return {
+                channel: np.column_stack([series(slave, f"{channel}[{k}]", first, count) for k in range(1, K + 1)]).ravel()
+                for channel in channels
+            }
+
+        def advance(m):
+            if varying:  # the inputs at the communication point m*H, beyond the record its last
+                i = min(m * K, total - 1)
+                override.slave_real_values(gearbox, input_refs, [float(speeds[i]), float(torques[i])])
+            if not execution.step():
+                raise FmuError(
+                    f"libcosim: the step from t = {m * H!r} s failed (an FMU refused it; its message is in the log above)"
+                )
+
+        advance(0)
+        delay = int(series("gearbox", "acquisition_delay_samples", 0, 1, kind="integer")[0])
+        observer.stop_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
+        steps_done = 1
+        bar = sample_progress(total, "libcosim", progress)
+        for first in range(0, total, chunk_samples):
+            count = min(chunk_samples, total - first)
+            # Record sample i is flat gearbox index f = i - 1 + D + K over steps 0, 1, ... (f = step*K + k - 1).
+            f = first + np.arange(count) - 1 + delay + K
+            s_lo, s_hi = int(f[0]) // K, int(f[-1]) // K
+            while steps_done < s_hi + 3:  # the sensor's step s_hi + 1 must be observable
+                advance(steps_done)
+                steps_done += 1
+            spans = s_hi - s_lo + 1
+            columns = frames("gearbox", gearbox_channels, s_lo, spans)
+            columns = {name: values[f - s_lo * K] for name, values in columns.items()}
+            columns.update(
+                {name: values[f - s_lo * K] for name, values in frames("sensor", sensor_channels, s_lo + 1, spans).items()}
+            )
+            columns["carrier_angle"] = columns["carrier_angle_frame"]
+            yield record_from_outputs(columns, n, first + np.arange(count), fs, speeds, torques)
+            bar.update(count)
+    finally:
+        if bar is not None:
+            bar.close()
+        del execution, observer, override

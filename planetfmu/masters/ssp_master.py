@@ -50,7 +50,7 @@ from ..fmi.system_files import write_system_files
 from ..runs.batch import DEFAULT_SAMPLE_RATE, prepare_run
 from ..runs.inputs import InputSchedule
 from ..runs.record import Record
-from .records import record_from_outputs
+from .records import frame_run_options, record_from_outputs
 from .fmu_instance import FmuInstance, collected_log
 
 __all__ = ["iter_run", "simulate_ssp_fmpy"]
@@ -71,6 +71,8 @@ def iter_run(
     fmu_dir: str | Path = DEFAULT_FMU_DIR,
     chunk_samples: int = 8192,
     progress: bool = False,
+    frame_size: int = 1,
+    step: float | None = None,
 ) -> Iterator[Record]:
     """Co-simulate the two FMUs with fmpy's SSP runner and yield the record in chunks.
 
@@ -89,6 +91,9 @@ def iter_run(
     progress : bool
         Accepted for the masters' common signature; fmpy's runner reports no
         progress, so no bar is shown.
+    frame_size, step
+        Only K = 1 (frames are not supported by this master yet); ``step``
+        sets the sample rate to 1/``step``.
 
     Returns
     -------
@@ -104,6 +109,13 @@ def iter_run(
     FmuError
         If an FMU refuses a call (with the messages the FMUs logged).
     """
+    if frame_size != 1:
+        raise InputError(
+            f"frame_size must be 1 for the ssp master (fmpy's SSP runner on frame FMUs is not supported yet; "
+            f"use the fmpy or libcosim master), got {frame_size!r}"
+        )
+    if step is not None:
+        sample_rate = frame_run_options(1, step, sample_rate)[2]
     inputs, total, fs = prepare_run(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
