@@ -91,7 +91,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--master", choices=MASTERS, default="fmpy",
                    help="co-simulation engine (default fmpy); ssp (fmpy's SSP runner) takes constant inputs only")
     p.add_argument("--frame-size", type=int, default=1, metavar="K",
-                   help="samples per communication step: run the FMUs built with --frame-size K (default 1; fmpy or libcosim)")
+                   help="samples per communication step: run the FMUs built with --frame-size K (default 1)")
     p.add_argument("--step", type=float, metavar="H",
                    help="communication step in s; the record's sample rate is then K/H (default K/--sample-rate)")
 
@@ -242,8 +242,6 @@ def _cosim(args) -> None:
     if args.frame_size != 1 or args.step is not None:
         if args.frame_size < 1:
             raise InputError(f"--frame-size must be an integer >= 1 (samples per step), got {args.frame_size}")
-        if args.frame_size > 1 and args.master == "ssp":
-            raise InputError(f"--frame-size {args.frame_size} needs --master fmpy or libcosim (the ssp master runs K = 1 FMUs only)")
         if args.step is not None:
             if not (math.isfinite(args.step) and args.step > 0):
                 raise InputError(f"--step must be a finite number > 0 s, got {args.step!r}")
@@ -253,8 +251,7 @@ def _cosim(args) -> None:
                     f"--sample-rate must be --frame-size/--step = {rate:g} Hz when --step is given, got {args.sample_rate:g}"
                 )
             args.sample_rate = rate  # the record's rate, K samples per step
-        if args.master != "ssp":
-            extra = dict(frame_size=args.frame_size, step=args.step)
+        extra = dict(frame_size=args.frame_size, step=args.step)
     _run_to_csv(args, iter_cosimulation, fmu_dir=args.fmu_dir, master=args.master, **extra)
 
 

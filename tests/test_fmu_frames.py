@@ -142,6 +142,19 @@ def test_libcosim_frames_are_simulate_at_k_over_h(fmu_dir, K, antialias, couplin
     assert np.max(np.abs(record.carrier_angle - batch.carrier_angle)) < 1e-12
 
 
+@pytest.mark.parametrize("antialias", [False, True], ids=["point", "antialias"])
+@pytest.mark.parametrize("K", [5, 50])
+def test_ssp_runner_frames_are_simulate_at_k_over_h(fmu_dir, K, antialias):
+    record = cosimulate(GEARSET, master="ssp", duration=DURATION, frame_size=K, step=STEP, antialias=antialias,
+                        coupling="per-planet", fmu_dir=fmu_dir, chunk_samples=77)
+    batch = pf.simulate(GEARSET, duration=DURATION, sample_rate=K / STEP, antialias=antialias, coupling="per-planet")
+    first = 0 if antialias else 1  # fmpy's runner never shows the initialised state, as for K = 1
+    np.testing.assert_array_equal(record.time, batch.time[first:])
+    for column in ("signal", "ring_acc_y", "v", "mf"):
+        assert _relative_rms(getattr(record, column), getattr(batch, column)[first:]) < 1e-9, column
+    assert np.max(np.abs(record.carrier_angle - batch.carrier_angle[first:])) < 1e-12
+
+
 def test_system_files_connect_every_sample(fmu_dir, tmp_path):
     import xml.etree.ElementTree as ET
     import zipfile
@@ -334,7 +347,6 @@ def test_cli_cosim_frames_equal_simulate_at_k_over_h(fmu_dir, tmp_path):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["cosim", "--frame-size", "5", "--master", "ssp"], "--frame-size 5 needs --master fmpy or libcosim"),
         (["cosim", "--frame-size", "0"], "--frame-size must be an integer >= 1"),
         (["cosim", "--frame-size", "5", "--step", "0"], "--step must be a finite number > 0 s"),
         (["cosim", "--frame-size", "5", "--step", "1e-3", "--sample-rate", "1000"], "--sample-rate must be --frame-size/--step"),

@@ -19,6 +19,10 @@ initialised state, and what the sensor makes of it) never appears in fmpy's
 table: the record then starts at sample 1, t = 1/fs, and otherwise equals the
 other masters' record sample for sample.
 
+With ``frame_size`` K > 1 the package of the frame FMUs runs at the step H
+and the record comes at K/H, aligned by ``acquisition_delay_samples``
+(:func:`_iter_frames`).
+
 D is read from the gearbox FMU (a short-lived instance initialised with the
 same ``antialias``), as the fmpy and libcosim masters read it from theirs:
 fmpy's runner must know the number of rows before it starts.
@@ -92,8 +96,9 @@ def iter_run(
         Accepted for the masters' common signature; fmpy's runner reports no
         progress, so no bar is shown.
     frame_size, step
-        Only K = 1 (frames are not supported by this master yet); ``step``
-        sets the sample rate to 1/``step``.
+        As :func:`planetfmu.masters.fmpy_master.iter_run`: K > 1 runs the
+        frame FMUs at the step H = ``step`` and yields the record at K/H
+        (:func:`_iter_frames` gives the alignment).
 
     Returns
     -------
@@ -109,12 +114,10 @@ def iter_run(
     FmuError
         If an FMU refuses a call (with the messages the FMUs logged).
     """
+    K = 1
     if frame_size != 1:
-        raise InputError(
-            f"frame_size must be 1 for the ssp master (fmpy's SSP runner on frame FMUs is not supported yet; "
-            f"use the fmpy or libcosim master), got {frame_size!r}"
-        )
-    if step is not None:
+        K, H, sample_rate = frame_run_options(frame_size, step, sample_rate)
+    elif step is not None:
         sample_rate = frame_run_options(1, step, sample_rate)[2]
     inputs, total, fs = prepare_run(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
@@ -125,6 +128,9 @@ def iter_run(
             "inputs must be constant for the ssp master: fmpy's SSP runner cannot drive the gearbox inputs "
             "during a run (use the fmpy or libcosim master for a schedule)"
         )
+    if K > 1:
+        yield from _iter_frames(gearset, coupling, antialias, fmu_dir, chunk_samples, inputs, total, fs, K, H)
+        return
     built = build_fmus(gearset, fmu_dir)
     delay = _acquisition_delay(built.gearbox, antialias)
     speeds, torques = inputs.at(np.arange(total) / fs)
@@ -152,12 +158,59 @@ def iter_run(
         yield record_from_outputs(outputs, n, index, fs, speeds, torques)
 
 
-def _acquisition_delay(gearbox_fmu: Path, antialias: bool) -> int:
-    """The gearbox FMU's ``acquisition_delay_steps`` after initialisation with ``antialias``."""
+def _iter_frames(gearset, coupling, antialias, fmu_dir, chunk_samples, inputs, total, fs, K, H) -> Iterator[Record]:
+    """:func:`iter_run` on FMUs of frame size K > 1 at the step H (s); the record at fs = K/H.
+
+    Row r of fmpy's table holds the gearbox frame of the step ending at
+    t_{r+1} and the sensor frame made from the gearbox frame of the step
+    ending at t_r.  Record sample i is frame sample j = i - 1 + D of the run
+    (D = ``acquisition_delay_samples``): the step s = (j + K) // K, sample
+    k = j % K of the gearbox's row s - 1 and of the sensor's row s.  Without
+    the delay sample 0 (s = 0) is not in the table, as for K = 1.
+    """
+    built = build_fmus(gearset, fmu_dir, frame_size=K)
+    delay = _acquisition_delay(built.gearbox, antialias, "acquisition_delay_samples")
+    speeds, torques = inputs.at(np.arange(total) / fs)
+    rows = (total - 2 + delay + K) // K + 1  # up to the sensor row of the last sample
+    private = Path(tempfile.mkdtemp(prefix="planetfmu_ssp_"))
+    try:
+        for fmu in (built.gearbox, built.sensor):
+            shutil.copyfile(fmu, private / fmu.name)
+        write_system_files(gearset, private, step_size=H, antialias=antialias, frame_size=K)
+        table = simulate_ssp_fmpy(
+            private / f"PlanetaryChain_{coupling}_K{K}.ssp",
+            duration=rows * H,
+            step_size=H,
+            start_values={"gearbox.input_speed": float(speeds[0]), "gearbox.input_torque": float(torques[0])},
+        )
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
+    n = gearset.geometry.planets
+    gearbox_names = ChannelLayout(n).names + ["carrier_angle_frame"]
+    sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+
+    def frame(component, name):  # (rows, K): row r, sample k + 1
+        return np.column_stack([table[f"{component}.{name}[{k}]"] for k in range(1, K + 1)])
+
+    gearbox = {name: frame("gearbox", name) for name in gearbox_names}
+    sensor = {name: frame("sensor", name) for name in sensor_names}
+    first_sample = max(0, 1 - delay)  # without the delay, sample 0 is not in the table
+    for first in range(first_sample, total, chunk_samples):
+        index = np.arange(first, min(first + chunk_samples, total))
+        j = index - 1 + delay
+        step_of, k = (j + K) // K, (j + K) % K
+        outputs = {name: values[step_of - 1, k] for name, values in gearbox.items()}
+        outputs.update({name: values[step_of, k] for name, values in sensor.items()})
+        outputs["carrier_angle"] = outputs["carrier_angle_frame"]
+        yield record_from_outputs(outputs, n, index, fs, speeds, torques)
+
+
+def _acquisition_delay(gearbox_fmu: Path, antialias: bool, name: str = "acquisition_delay_steps") -> int:
+    """The gearbox FMU's acquisition delay ``name`` after initialisation with ``antialias``."""
     probe = FmuInstance(gearbox_fmu, "gearbox_delay")
     try:
         probe.initialise({"antialias": bool(antialias)})
-        return probe.integer("acquisition_delay_steps")
+        return probe.integer(name)
     finally:
         probe.close()
 
