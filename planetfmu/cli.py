@@ -72,7 +72,7 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--out", required=True, metavar="FILE.csv|FILE.npz",
                        help="output record: .csv (text) or .npz (numpy, faster, with the run's metadata)")
 
-    p = sub.add_parser("simulate", help="run the model (library) and write a CSV record")
+    p = sub.add_parser("simulate", help="run the model (library) and write a record (.csv or .npz)")
     config_option(p)
     run_options(p)
 
@@ -84,7 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--column", default="signal", help="column to analyse (default signal)")
     p.add_argument("--out", metavar="TABLE.csv", help="also write the table as CSV")
 
-    p = sub.add_parser("cosim", help="run the FMUs under a co-simulation master and write a CSV record")
+    p = sub.add_parser("cosim", help="run the FMUs under a co-simulation master and write a record (.csv or .npz)")
     config_option(p)
     run_options(p)
     p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
