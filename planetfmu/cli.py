@@ -11,7 +11,9 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
+import threading
 from dataclasses import asdict
 from pathlib import Path
 
@@ -65,7 +67,7 @@ def _parser() -> argparse.ArgumentParser:
         length = p.add_mutually_exclusive_group()
         length.add_argument("--revolutions", type=float, metavar="R", help="carrier revolutions (default 16)")
         length.add_argument("--duration", type=float, metavar="S", help="record length in s")
-        p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE, metavar="HZ", help="sample rate in Hz (default 50000)")
+        p.add_argument("--sample-rate", type=float, metavar="HZ", help="sample rate in Hz (default 50000)")
         p.add_argument("--coupling", choices=COUPLINGS, default="paper", help="what eq. (3) modulates (default paper)")
         p.add_argument("--no-antialias", action="store_true", help="plain point samples instead of anti-aliased acquisition")
         p.add_argument("--input-file", metavar="CSV", help="time,input_speed (rad/s),input_torque (N*m) held from each row on")
@@ -100,7 +102,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="output folder (default build/fmus)")
     p.add_argument("--force", action="store_true", help="rebuild even if nothing changed")
     p.add_argument("--system", action="store_true", help="also write OspSystemStructure_*.xml and PlanetaryChain_*.ssp")
-    p.add_argument("--sample-rate", type=float, default=DEFAULT_SAMPLE_RATE, metavar="HZ",
+    p.add_argument("--sample-rate", type=float, metavar="HZ",
                    help="sample rate the system files' step gives, K/step (default 50000)")
     p.add_argument("--no-antialias", action="store_true", help="system files set the gearbox's antialias to false")
     p.add_argument("--frame-size", type=int, default=1, metavar="K",
@@ -200,6 +202,8 @@ def _run_to_csv(args, runner, **extra) -> None:
     from .runs.inputs import InputSchedule
     from .runs.record_io import record_format, record_metadata, write_record
 
+    if args.sample_rate is None:
+        args.sample_rate = DEFAULT_SAMPLE_RATE
     out = Path(args.out)
     record_format(out, "--out")  # an unknown extension is refused before the run
     gearset = load_config(args.config)
@@ -223,6 +227,8 @@ def _run_to_csv(args, runner, **extra) -> None:
         revolutions=(args.revolutions or DEFAULT_REVOLUTIONS) if args.duration is None else None,
         runner=extra.get("master", "library"),
         input_file=args.input_file,
+        frame_size=extra.get("frame_size", 1),
+        communication_step=extra.get("step"),
     )
     chunks = runner(gearset, coupling=args.coupling, antialias=antialias, progress=True, **options, **extra)
     rows = write_record(out, chunks, metadata, option="--out")
@@ -246,7 +252,7 @@ def _cosim(args) -> None:
             if not (math.isfinite(args.step) and args.step > 0):
                 raise InputError(f"--step must be a finite number > 0 s, got {args.step!r}")
             rate = args.frame_size / args.step
-            if args.sample_rate != DEFAULT_SAMPLE_RATE and abs(args.sample_rate - rate) > 1e-9 * rate:
+            if args.sample_rate is not None and abs(args.sample_rate - rate) > 1e-9 * rate:
                 raise InputError(
                     f"--sample-rate must be --frame-size/--step = {rate:g} Hz when --step is given, got {args.sample_rate:g}"
                 )
@@ -260,6 +266,13 @@ def _build_fmus(args) -> None:
     from .fmi.system_files import check_nanosecond_step, write_system_files
 
     gearset = load_config(args.config)
+    # Options that only the system files use are refused without --system, not ignored.
+    if not args.system and (args.step is not None or args.sample_rate is not None or args.no_antialias):
+        raise InputError("--step, --sample-rate and --no-antialias set the system files: give them with --system")
+    if args.step is not None and args.sample_rate is not None:
+        raise InputError("give either --step (the communication step) or --sample-rate, not both")
+    if args.sample_rate is None:
+        args.sample_rate = DEFAULT_SAMPLE_RATE
     built = build_fmus(gearset, args.out, force=args.force, frame_size=args.frame_size)
     for path in (built.gearbox, built.sensor):
         state = "built" if path.stem in built.rebuilt else "up to date"
@@ -365,8 +378,24 @@ _COMMANDS = {
 }
 
 
+def _terminated(signum, frame):
+    # A `kill` (SIGTERM) unwinds like Ctrl-C, so writers remove their temporary files.
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted)."""
+    """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted; 143 on SIGTERM)."""
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         args = _parser().parse_args(argv)
         _COMMANDS[args.command](args)

@@ -86,6 +86,14 @@ def test_simulate_with_input_file(capsys, tmp_path):
         (["stability", "--rpm-range", "1000"], "expected 2 arguments"),
         (["stability", "--plot", "chart.jpg"], "--plot must name a .png file"),
         (["stability", "--plot", "no/such/folder/c.png"], "does not exist"),
+        # A typo of a step would ask for 5e298 samples: refused by name, not a numpy traceback.
+        (["cosim", "--frame-size", "5", "--step", "1e-300", "--duration", "0.01", "--out", "y.csv"], "at most 1e+12"),
+        (["simulate", "--sample-rate", "1e300", "--out", "y.csv"], "at most 1e+12"),
+        # An explicit --sample-rate that disagrees with K/H is refused even when it is the default's value.
+        (["cosim", "--frame-size", "5", "--step", "0.001", "--sample-rate", "50000", "--duration", "0.01", "--out", "y.csv"],
+         "--sample-rate must be --frame-size/--step = 5000 Hz"),
+        (["build-fmus", "--step", "0.001", "--out", "fmus"], "give them with --system"),
+        (["build-fmus", "--system", "--step", "0.001", "--sample-rate", "1234", "--out", "fmus"], "not both"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, monkeypatch, args, fragment):
@@ -110,6 +118,27 @@ def test_console_script_is_installed():
         [sys.executable, "-m", "planetfmu.cli", "info", "--json"], capture_output=True, text=True, check=False
     )
     assert result.returncode == 0 and "mesh_frequency_hz" in result.stdout
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_a_killed_run_leaves_no_file(tmp_path, suffix):
+    # SIGTERM (a `kill`, a CI timeout) unwinds like Ctrl-C: the writer removes
+    # its temporary files, visible or hidden, and exits 143.
+    import signal
+    import time
+
+    out = tmp_path / f"long{suffix}"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "planetfmu.cli", "simulate", "--revolutions", "2000", "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 60
+    while not any(tmp_path.iterdir()) and time.monotonic() < deadline:  # until the writer has started
+        time.sleep(0.05)
+    time.sleep(0.5)
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=60) == 143
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_unstable_operating_point_is_one_line_and_exit_2(capsys, tmp_path):

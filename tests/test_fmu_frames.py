@@ -342,6 +342,9 @@ def test_cli_cosim_frames_equal_simulate_at_k_over_h(fmu_dir, tmp_path):
     assert record.sample_rate == expected.sample_rate == 5000.0
     assert record.columns["time"].size == expected.columns["time"].size == 50
     assert _relative_rms(record.columns["signal"], expected.columns["signal"]) < 1e-9
+    # The file says how it was made: 5 samples per 1 ms step, not a 5 kHz step.
+    assert record.metadata["frame_size"] == 5 and record.metadata["communication_step_s"] == 1e-3
+    assert expected.metadata["frame_size"] == 1 and expected.metadata["communication_step_s"] is None
 
 
 @pytest.mark.parametrize(
@@ -358,5 +361,6 @@ def test_cli_frame_options_are_checked_by_name(tmp_path, capsys, argv, message):
 
     extra = ["--out", str(tmp_path / "fmus")] if argv[0] == "build-fmus" else [
         "--duration", "0.002", "--fmu-dir", str(tmp_path), "--out", str(tmp_path / "r.csv")]
-    assert main(argv + extra) != 0
-    assert message in capsys.readouterr().err
+    assert main(argv + extra) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in lines[0]

@@ -87,6 +87,7 @@ def test_npz_metadata_complete_and_parseable(written, library_record):
     assert metadata["coupling"] == "paper" and metadata["antialias"] is True
     assert metadata["requested_revolutions"] == REVOLUTIONS and metadata["requested_duration_s"] is None
     assert metadata["runner"] == "library" and metadata["input_file"] is None
+    assert metadata["frame_size"] == 1 and metadata["communication_step_s"] is None
     n = library_record.time.size
     assert metadata["samples"] == n and metadata["duration_s"] == pytest.approx(n / 50000.0, rel=1e-15)
     assert metadata["columns"] == list(library_record.columns())
@@ -156,8 +157,14 @@ def test_not_an_npz_record_is_refused(capsys, tmp_path):
     assert code == 2 and err.count("\n") == 1 and "is not a planetfmu .npz record" in err
     plain = tmp_path / "plain.npz"
     np.savez(plain, time=np.arange(3.0))
-    with pytest.raises(InputError, match="holds no 'metadata'"):
+    with pytest.raises(InputError, match="holds no 'metadata'") as refused:
         read_record(plain)
+    assert str(refused.value).count("is not a planetfmu .npz record") == 1  # said once, not wrapped twice
+    bare = tmp_path / "bare.npz"  # one .npy array under an .npz name: np.load returns no archive
+    with bare.open("wb") as handle:
+        np.save(handle, np.arange(3.0))
+    code, _, err = run(capsys, "sidebands", str(bare))
+    assert code == 2 and err.count("\n") == 1 and "holds one array, not an archive" in err
 
 
 def test_sidebands_on_npz_equals_sidebands_on_csv(capsys, tmp_path, written):

@@ -24,6 +24,9 @@ from ..config.checks import require_positive
 from ..dynamics.channels import ChannelLayout
 from ..dynamics.engine import START_STATES, Engine
 from .defaults import DEFAULT_REVOLUTIONS, DEFAULT_SAMPLE_RATE
+
+# Beyond this a record is a typo (a step of 1e-300 s), not a run: 1e12 samples are 8 TB per channel.
+MAX_SAMPLES = 1e12
 from .record import Record
 from ..errors import InputError
 from .inputs import InputSchedule
@@ -68,7 +71,13 @@ def record_length(
         duration = revolutions / f_carrier
     else:
         duration = require_positive("duration", duration)
-    samples = int(round(duration * sample_rate))
+    product = duration * sample_rate
+    if not product <= MAX_SAMPLES:  # also catches an overflow to inf
+        raise InputError(
+            f"the record would hold {product:.3g} samples: duration x sample_rate must be at most {MAX_SAMPLES:.0e} "
+            f"(duration {duration:g} s, sample_rate {sample_rate:g} Hz)"
+        )
+    samples = int(round(product))
     if samples < 2:
         raise InputError(
             f"the record would hold {samples} sample(s): duration x sample_rate must be at least 2 "

@@ -101,6 +101,8 @@ def record_metadata(
     revolutions: float | None = None,
     runner: str = "library",
     input_file: str | None = None,
+    frame_size: int = 1,
+    communication_step: float | None = None,
 ) -> dict[str, Any]:
     """The run's description stored in an ``.npz`` record (JSON-serialisable).
 
@@ -122,6 +124,11 @@ def record_metadata(
         ``"library"`` or the co-simulation master's name.
     input_file : str, optional
         The speed/torque input file, if any.
+    frame_size : int
+        Samples per communication step of the FMUs that made it (1 for the
+        library and ordinary FMUs).
+    communication_step : float, optional
+        The co-simulation step (s) for frames; None otherwise.
 
     The writer adds ``samples`` (K), ``duration_s`` (K / fs, s), ``columns``
     and ``units``.
@@ -141,6 +148,8 @@ def record_metadata(
         "requested_revolutions": None if revolutions is None else float(revolutions),
         "runner": runner,
         "input_file": input_file,
+        "frame_size": int(frame_size),
+        "communication_step_s": None if communication_step is None else float(communication_step),
     }
 
 
@@ -280,7 +289,10 @@ def read_record(path: str | Path, required: Iterable[str] = (), *, option: str =
     path = Path(path)
     where = repr(str(path))
     try:
-        with np.load(path, allow_pickle=False) as archive:
+        loaded = np.load(path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):  # a bare .npy array under an .npz name
+            raise InputError(f"{where} is not a planetfmu .npz record: it holds one array, not an archive")
+        with loaded as archive:
             if METADATA_KEY not in archive.files:
                 raise InputError(f"{where} is not a planetfmu .npz record: it holds no '{METADATA_KEY}'")
             metadata = json.loads(str(archive[METADATA_KEY][()]))
@@ -291,6 +303,8 @@ def read_record(path: str | Path, required: Iterable[str] = (), *, option: str =
             if absent:
                 raise InputError(f"{where}: the metadata names the column(s) {', '.join(absent)}, which the file lacks")
             columns = {name: archive[name] for name in names}
+    except InputError:
+        raise  # already says what is wrong (InputError is a ValueError: keep it from the clause below)
     except OSError as error:
         raise InputError(f"cannot read {where}: {error.strerror or error}") from None
     except (ValueError, zipfile.BadZipFile, EOFError) as error:  # incl. json.JSONDecodeError
@@ -302,7 +316,7 @@ def read_record(path: str | Path, required: Iterable[str] = (), *, option: str =
     if len(sizes) > 1:
         raise InputError(f"{where}: the columns must have equal lengths, got {sorted(sizes)}")
     rate = metadata.get("sample_rate_hz")
-    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
+    if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise InputError(f"{where}: its metadata 'sample_rate_hz' must be a finite number > 0 Hz, got {rate!r}")
     missing = [name for name in required if name not in columns]
     if missing:
