@@ -20,6 +20,7 @@ from pythonfmu.enums import Fmi2Status
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
 fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
+access = importlib.import_module(LIBRARY + ".fmi.pythonfmu_access")
 streaming = importlib.import_module(LIBRARY + ".runs.stream")
 errors = importlib.import_module(LIBRARY + ".errors")
 kinematics = importlib.import_module(LIBRARY + ".dynamics.kinematics")
@@ -32,6 +33,7 @@ NOT_INITIALISED = (
 
 
 @guard.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
+@access.vectorised_real_access  # one pass per fmi2GetReal/fmi2SetReal, not a closure per variable
 class PlanetaryGearbox(Fmi2Slave):
     author = "planetfmu"
     description = "Planetary gear set vibration: Lin & Parker model, square-wave mesh stiffness, exact integration"

@@ -17,6 +17,7 @@ from pythonfmu.enums import Fmi2Status
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
 fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
+access = importlib.import_module(LIBRARY + ".fmi.pythonfmu_access")
 sensor = importlib.import_module(LIBRARY + ".signals.sensor")
 np = importlib.import_module("numpy")
 errors = importlib.import_module(LIBRARY + ".errors")
@@ -29,6 +30,7 @@ NOT_INITIALISED = (
 
 
 @guard.survive_hook_errors  # pythonfmu 0.7 double-releases a slave whose hook raised
+@access.vectorised_real_access  # one pass per fmi2GetReal/fmi2SetReal, not a closure per variable
 class RingSensor(Fmi2Slave):
     author = "planetfmu"
     description = "Ring-mounted transducer: distance-based modulation of each planet's vibration (Graja et al.)"
