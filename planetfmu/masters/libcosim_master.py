@@ -103,11 +103,7 @@ def iter_run(
     """
     if not libcosim_available():
         raise InputError("the libcosim master needs the libcosimpy package (pip install libcosimpy)")
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.WARNING)
     if frame_size == 1 and step is not None:  # today's FMUs at the rate 1/step
@@ -125,97 +121,38 @@ def iter_run(
     )
     step_ns = check_nanosecond_step(fs)
     built = build_fmus(gearset, fmu_dir)
-    # A private system structure: the user's files next to the FMUs stay as written.
-    private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
-    structure = private / "OspSystemStructure.xml"
-    structure.write_bytes(
-        osp_structure(
-            coupling, gearset.geometry.planets, step_ns * 1e-9, antialias,
-            str(built.gearbox.resolve()), str(built.sensor.resolve()),
-        )
+    n = gearset.geometry.planets
+    gearbox_names = ["carrier_angle"] + ChannelLayout(n).names
+    sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+    speeds, torques = inputs.at(np.arange(total) / fs)
+    system = _System(
+        osp_structure(coupling, n, step_ns * 1e-9, antialias, str(built.gearbox.resolve()), str(built.sensor.resolve())),
+        gearbox_names, sensor_names, "acquisition_delay_steps", 2 * chunk_samples + 64, speeds, torques,
+        varying=not inputs.is_constant,
     )
+    bar = None
     try:
-        execution = CosimExecution.from_osp_config_file(str(structure))
-    except AssertionError as error:  # libcosimpy asserts instead of raising
-        raise FmuError(f"libcosim could not load the system: {error}") from None
-    finally:
-        shutil.rmtree(private, ignore_errors=True)
-    observer = override = bar = None
-    try:
-        slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
-        gearbox, sensor = slaves["gearbox"], slaves["sensor"]
-        refs = {
-            slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-            for slave, index in slaves.items()
-        }
-        n = gearset.geometry.planets
-        gearbox_names = ["carrier_angle"] + ChannelLayout(n).names
-        sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
-        delay_ref = refs["gearbox"]["acquisition_delay_steps"]
-        observer = CosimObserver.create_time_series(buffer_size=2 * chunk_samples + 64)
-        execution.add_observer(observer)
-        for name in gearbox_names:
-            observer.start_time_series(gearbox, refs["gearbox"][name], CosimVariableType.REAL)
-        for name in sensor_names:
-            observer.start_time_series(sensor, refs["sensor"][name], CosimVariableType.REAL)
-        observer.start_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
-        speeds, torques = inputs.at(np.arange(total) / fs)
-        input_refs = [refs["gearbox"]["input_speed"], refs["gearbox"]["input_torque"]]
-        execution.real_initial_value(gearbox, input_refs[0], float(speeds[0]))
-        execution.real_initial_value(gearbox, input_refs[1], float(torques[0]))
-        override = CosimManipulator.create_override()
-        execution.add_manipulator(override)
-        varying = not inputs.is_constant
-
-        def series(slave: str, name: str, first: int, count: int, kind: str = "real") -> np.ndarray:
-            samples = observer.time_series_real_samples if kind == "real" else observer.time_series_integer_samples
-            # libcosimpy 0.0.6 returns one sample fewer than asked for: ask for one more.
-            _, steps, values = samples(slaves[slave], refs[slave][name], first, count + 1)
-            steps, values = steps[:count], values[:count]
-            if len(steps) != count or steps[0] != first:
-                raise FmuError(
-                    f"libcosim observer returned {len(steps)} steps from {steps[:1]} for {first}..{first + count - 1}"
-                )
-            return np.asarray(values)
-
-        def step(k: int) -> None:
-            # Call k + 1 of execution.step() runs the step from t_k (the first call
-            # also initialises); the time-series observer then serves samples
-            # 0..k, sample 0 being the initialised state and sample j the state at t_j.
-            if varying:
-                m = min(k, total - 1)  # beyond the record the last inputs are held
-                override.slave_real_values(gearbox, input_refs, [float(speeds[m]), float(torques[m])])
-            if not execution.step():
-                raise FmuError(
-                    f"libcosim: the step from t = {k / fs!r} s failed (an FMU refused it; its message is in the log above)"
-                )
-
-        step(0)
-        # The FMU says how far its outputs lag (set on initialisation, constant after).
-        delay = int(series("gearbox", "acquisition_delay_steps", 0, 1, kind="integer")[0])
-        observer.stop_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
+        # Call k + 1 of execution.step() runs the step from t_k (the first call
+        # also initialises); the time-series observer then serves samples
+        # 0..k, sample 0 being the initialised state and sample j the state at t_j.
+        delay = system.begin(time_of=lambda k: k / fs)
         steps_done = 1
         bar = sample_progress(total, "libcosim", progress)
         for first in range(0, total, chunk_samples):
             count = min(chunk_samples, total - first)
             needed = first + count + delay + 1  # sensor samples up to first+count-1+D+1
             while steps_done < needed:
-                step(steps_done)
+                system.step(steps_done, input_index=min(steps_done, total - 1))  # beyond the record the last inputs
                 steps_done += 1
             g0 = first + delay
-            columns = {name: series("gearbox", name, g0, count) for name in gearbox_names}
-            columns.update({name: series("sensor", name, g0 + 1, count) for name in sensor_names})
+            columns = {name: system.series("gearbox", name, g0, count) for name in gearbox_names}
+            columns.update({name: system.series("sensor", name, g0 + 1, count) for name in sensor_names})
             yield record_from_outputs(columns, n, first + np.arange(count), fs, speeds, torques)
             bar.update(count)
     finally:
         if bar is not None:
             bar.close()
-        # libcosimpy frees its C objects (and with the execution the FMU
-        # instances) only in __del__: drop the last references now, so that
-        # they go here and not whenever the generator's frame is collected
-        # (a traceback of a failed run keeps that frame alive).
-        del execution, observer, override
-
+        system.release()
 
 
 def _iter_frames(
@@ -223,11 +160,6 @@ def _iter_frames(
     frame_size, step,
 ) -> Iterator[Record]:
     """:func:`iter_run` for FMUs of frame size K > 1 (the module docstring gives the alignment)."""
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-
     K, H, fs = frame_run_options(frame_size, step, sample_rate)
     inputs, total, fs = prepare_run(
         gearset, duration=duration, revolutions=revolutions, sample_rate=fs,
@@ -236,76 +168,29 @@ def _iter_frames(
     step_ns = check_nanosecond_step(1.0 / H)
     built = build_fmus(gearset, fmu_dir, frame_size=K)
     n = gearset.geometry.planets
-    private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
-    structure = private / "OspSystemStructure.xml"
-    structure.write_bytes(
+    gearbox_channels = ChannelLayout(n).names + list(FRAME_CHANNELS)
+    sensor_channels = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+    speeds, torques = inputs.at(np.arange(total) / fs)
+    system = _System(
         osp_structure(
             coupling, n, step_ns * 1e-9, antialias, str(built.gearbox.resolve()), str(built.sensor.resolve()),
             frame_size=K,
-        )
+        ),
+        frame_names(gearbox_channels, K), frame_names(sensor_channels, K), "acquisition_delay_samples",
+        2 * (chunk_samples // K + 3) + 64, speeds, torques, varying=not inputs.is_constant,
     )
+    bar = None
     try:
-        execution = CosimExecution.from_osp_config_file(str(structure))
-    except AssertionError as error:  # libcosimpy asserts instead of raising
-        raise FmuError(f"libcosim could not load the system: {error}") from None
-    finally:
-        shutil.rmtree(private, ignore_errors=True)
-    observer = override = bar = None
-    try:
-        slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
-        gearbox, sensor = slaves["gearbox"], slaves["sensor"]
-        refs = {
-            slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-            for slave, index in slaves.items()
-        }
-        gearbox_channels = ChannelLayout(n).names + list(FRAME_CHANNELS)
-        sensor_channels = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
-        delay_ref = refs["gearbox"]["acquisition_delay_samples"]
-        steps_per_chunk = chunk_samples // K + 3
-        observer = CosimObserver.create_time_series(buffer_size=2 * steps_per_chunk + 64)
-        execution.add_observer(observer)
-        for name in frame_names(gearbox_channels, K):
-            observer.start_time_series(gearbox, refs["gearbox"][name], CosimVariableType.REAL)
-        for name in frame_names(sensor_channels, K):
-            observer.start_time_series(sensor, refs["sensor"][name], CosimVariableType.REAL)
-        observer.start_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
-        speeds, torques = inputs.at(np.arange(total) / fs)
-        input_refs = [refs["gearbox"]["input_speed"], refs["gearbox"]["input_torque"]]
-        execution.real_initial_value(gearbox, input_refs[0], float(speeds[0]))
-        execution.real_initial_value(gearbox, input_refs[1], float(torques[0]))
-        override = CosimManipulator.create_override()
-        execution.add_manipulator(override)
-        varying = not inputs.is_constant
-
-        def series(slave, name, first, count, kind="real"):
-            samples = observer.time_series_real_samples if kind == "real" else observer.time_series_integer_samples
-            _, steps, values = samples(slaves[slave], refs[slave][name], first, count + 1)  # one more: libcosimpy 0.0.6
-            steps, values = steps[:count], values[:count]
-            if len(steps) != count or steps[0] != first:
-                raise FmuError(
-                    f"libcosim observer returned {len(steps)} steps from {steps[:1]} for {first}..{first + count - 1}"
-                )
-            return np.asarray(values)
-
         def frames(slave, channels, first, count):
             """Channel -> its frame samples of steps first..first+count-1, step by step (count*K,)."""
             return {
-                channel: np.column_stack([series(slave, f"{channel}[{k}]", first, count) for k in range(1, K + 1)]).ravel()
+                channel: np.column_stack(
+                    [system.series(slave, f"{channel}[{k}]", first, count) for k in range(1, K + 1)]
+                ).ravel()
                 for channel in channels
             }
 
-        def advance(m):
-            if varying:  # the inputs at the communication point m*H, beyond the record its last
-                i = min(m * K, total - 1)
-                override.slave_real_values(gearbox, input_refs, [float(speeds[i]), float(torques[i])])
-            if not execution.step():
-                raise FmuError(
-                    f"libcosim: the step from t = {m * H!r} s failed (an FMU refused it; its message is in the log above)"
-                )
-
-        advance(0)
-        delay = int(series("gearbox", "acquisition_delay_samples", 0, 1, kind="integer")[0])
-        observer.stop_time_series(gearbox, delay_ref, CosimVariableType.INTEGER)
+        delay = system.begin(time_of=lambda m: m * H)
         steps_done = 1
         bar = sample_progress(total, "libcosim", progress)
         for first in range(0, total, chunk_samples):
@@ -314,7 +199,8 @@ def _iter_frames(
             f = first + np.arange(count) - 1 + delay + K
             s_lo, s_hi = int(f[0]) // K, int(f[-1]) // K
             while steps_done < s_hi + 3:  # the sensor's step s_hi + 1 must be observable
-                advance(steps_done)
+                # the inputs at the communication point m*H, beyond the record its last
+                system.step(steps_done, input_index=min(steps_done * K, total - 1))
                 steps_done += 1
             spans = s_hi - s_lo + 1
             columns = frames("gearbox", gearbox_channels, s_lo, spans)
@@ -328,4 +214,113 @@ def _iter_frames(
     finally:
         if bar is not None:
             bar.close()
-        del execution, observer, override
+        system.release()
+
+
+class _System:
+    """One libcosim execution of the chain: load, observe, drive the inputs, step, release.
+
+    Parameters
+    ----------
+    structure : bytes
+        The OSP system structure (FMU sources absolute), loaded from a private
+        file so the user's files next to the FMUs stay as written.
+    gearbox_outputs, sensor_outputs : list of str
+        Real variables the time-series observer records.
+    delay_variable : str
+        The gearbox's Integer that states the acquisition delay.
+    buffer_size : int
+        Steps the observer keeps.
+    speeds, torques : ndarray
+        Sampled inputs (rad/s, N*m), indexed by :meth:`step`'s ``input_index``.
+    varying : bool
+        Whether the inputs change (else they stay at their initial values).
+    """
+
+    def __init__(self, structure: bytes, gearbox_outputs, sensor_outputs, delay_variable: str, buffer_size: int,
+                 speeds: np.ndarray, torques: np.ndarray, *, varying: bool):
+        from libcosimpy.CosimEnums import CosimVariableType
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimManipulator import CosimManipulator
+        from libcosimpy.CosimObserver import CosimObserver
+
+        private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
+        path = private / "OspSystemStructure.xml"
+        path.write_bytes(structure)
+        try:
+            self.execution = CosimExecution.from_osp_config_file(str(path))
+        except AssertionError as error:  # libcosimpy asserts instead of raising
+            raise FmuError(f"libcosim could not load the system: {error}") from None
+        finally:
+            shutil.rmtree(private, ignore_errors=True)
+        self.observer = self.override = None
+        try:
+            execution = self.execution
+            self.slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+            self.refs = {
+                slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+                for slave, index in self.slaves.items()
+            }
+            gearbox = self.slaves["gearbox"]
+            self.observer = CosimObserver.create_time_series(buffer_size=buffer_size)
+            execution.add_observer(self.observer)
+            for slave, names in (("gearbox", gearbox_outputs), ("sensor", sensor_outputs)):
+                for name in names:
+                    self.observer.start_time_series(self.slaves[slave], self.refs[slave][name], CosimVariableType.REAL)
+            self._delay = (gearbox, self.refs["gearbox"][delay_variable], delay_variable, CosimVariableType.INTEGER)
+            self.observer.start_time_series(gearbox, self._delay[1], CosimVariableType.INTEGER)
+            self._input_refs = [self.refs["gearbox"]["input_speed"], self.refs["gearbox"]["input_torque"]]
+            execution.real_initial_value(gearbox, self._input_refs[0], float(speeds[0]))
+            execution.real_initial_value(gearbox, self._input_refs[1], float(torques[0]))
+            self.override = CosimManipulator.create_override()
+            execution.add_manipulator(self.override)
+        except BaseException:
+            self.release()
+            raise
+        self._speeds, self._torques, self._varying = speeds, torques, varying
+        self._time_of = None
+
+    def series(self, slave: str, name: str, first: int, count: int, kind: str = "real") -> np.ndarray:
+        """The observed values of ``name`` at steps first..first+count-1."""
+        observer = self.observer
+        samples = observer.time_series_real_samples if kind == "real" else observer.time_series_integer_samples
+        # libcosimpy 0.0.6 returns one sample fewer than asked for: ask for one more.
+        _, steps, values = samples(self.slaves[slave], self.refs[slave][name], first, count + 1)
+        steps, values = steps[:count], values[:count]
+        if len(steps) != count or steps[0] != first:
+            raise FmuError(
+                f"libcosim observer returned {len(steps)} steps from {steps[:1]} for {first}..{first + count - 1}"
+            )
+        return np.asarray(values)
+
+    def begin(self, time_of) -> int:
+        """Run the first step (it also initialises); returns the FMU's acquisition delay.
+
+        ``time_of(k)`` is the start of step k (s), for error messages.
+        """
+        self._time_of = time_of
+        self.step(0, input_index=0)
+        gearbox, reference, name, integer = self._delay
+        delay = int(self.series("gearbox", name, 0, 1, kind="integer")[0])  # constant after initialisation
+        self.observer.stop_time_series(gearbox, reference, integer)
+        return delay
+
+    def step(self, k: int, *, input_index: int) -> None:
+        """Run step k with the inputs sampled at ``input_index``."""
+        if self._varying:
+            values = [float(self._speeds[input_index]), float(self._torques[input_index])]
+            self.override.slave_real_values(self.slaves["gearbox"], self._input_refs, values)
+        if not self.execution.step():
+            raise FmuError(
+                f"libcosim: the step from t = {self._time_of(k)!r} s failed (an FMU refused it; "
+                "its message is in the log above)"
+            )
+
+    def release(self) -> None:
+        """Drop the execution, observer and manipulator now.
+
+        libcosimpy frees its C objects (and with the execution the FMU
+        instances) only in __del__: dropping the last references here frees
+        them at once, not whenever a traceback of a failed run lets go.
+        """
+        self.execution = self.observer = self.override = None
