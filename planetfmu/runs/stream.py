@@ -327,23 +327,32 @@ class GearboxStream:
         )
         return frame
 
-    def _begin_frames(self, step_size: float, input_speed, input_torque) -> StreamFrame:
-        # As _begin_acquisition, in samples of h/K: built aside, kept once the first step succeeded.
-        K = self.frame_size
+    def _settled_acquisition(self, sample_rate: float, sample: float, input_speed, input_torque):
+        """The filter for ``sample_rate`` (Hz), a fresh engine and its decimator, built aside.
+
+        The engine restarts 2*D samples of ``sample`` (s) before the current
+        phase, settled on the first inputs, so that the filter holds real
+        history from the first output on.
+        """
         speed = require_finite("input_speed", input_speed)
         require_finite("input_torque", input_torque)
-        design = AntiAliasFilter(K / step_size)
-        D, L = design.delay_samples, design.oversampling
-        sample = step_size / K
+        design = AntiAliasFilter(sample_rate)
         f_mesh = kinematics(self.gearset, speed).mesh_frequency_hz
         engine = Engine(
             self.gearset,
             start=self._start,
             input_speed=input_speed,
             input_torque=input_torque,
-            mesh_phase=self.engine.phase - f_mesh * 2 * D * sample,
+            mesh_phase=self.engine.phase - f_mesh * 2 * design.delay_samples * sample,
         )
-        fir = Decimator(design, engine.output_count)
+        return design, engine, Decimator(design, engine.output_count)
+
+    def _begin_frames(self, step_size: float, input_speed, input_torque) -> StreamFrame:
+        # As _begin_acquisition, in samples of h/K: built aside, kept once the first step succeeded.
+        K = self.frame_size
+        sample = step_size / K
+        design, engine, fir = self._settled_acquisition(K / step_size, sample, input_speed, input_torque)
+        D, L = design.delay_samples, design.oversampling
         angles = np.empty(2 * D)
         for j in range(2 * D):  # 2*D samples fill the filter; their one output is not needed
             fir.push(engine.step_means(sample, input_speed, input_torque, L))
@@ -387,21 +396,8 @@ class GearboxStream:
 
     def _begin_acquisition(self, step_size: float, input_speed, input_torque) -> StreamOutputs:
         # Everything is built aside and kept only once the whole first step succeeded.
-        speed = require_finite("input_speed", input_speed)
-        require_finite("input_torque", input_torque)
-        design = AntiAliasFilter(1.0 / step_size)
+        design, engine, fir = self._settled_acquisition(1.0 / step_size, step_size, input_speed, input_torque)
         D, intervals = design.delay_samples, design.oversampling
-        # Restart 2*D steps earlier on the settled state of the first inputs, so
-        # that the filter holds real history from the first output on.
-        f_mesh = kinematics(self.gearset, speed).mesh_frequency_hz
-        engine = Engine(
-            self.gearset,
-            start=self._start,
-            input_speed=input_speed,
-            input_torque=input_torque,
-            mesh_phase=self.engine.phase - f_mesh * 2 * D * step_size,
-        )
-        fir = Decimator(design, engine.output_count)
         history: deque[tuple[float, float]] = deque(maxlen=D + 1)
         for _ in range(2 * D):  # the first 2*D - 1 fill the filter, the last output is not needed
             self._acquire(engine, fir, history, step_size, intervals, input_speed, input_torque)
