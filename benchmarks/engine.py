@@ -34,16 +34,7 @@ from planetfmu.config import GearSet  # noqa: E402
 from planetfmu.dynamics.engine import Engine  # noqa: E402
 from planetfmu.dynamics.kinematics import kinematics  # noqa: E402
 from planetfmu.runs.batch import record_length, simulate  # noqa: E402
-
-
-def best_of(repeats: int, function) -> float:
-    """Smallest wall time of ``repeats`` calls (s): the least disturbed one."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from timing import best_of  # noqa: E402
 
 
 def engine_run(gearset: GearSet, samples: int, sample_rate: float) -> None:

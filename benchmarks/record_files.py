@@ -15,22 +15,12 @@ from __future__ import annotations
 import argparse
 import json
 import tempfile
-import time
 from pathlib import Path
 
 from planetfmu.cli import main as cli
 from planetfmu.config import GearSet
 from planetfmu.runs.batch import record_length, simulate
-
-
-def best_of(repeats: int, function) -> float:
-    """Smallest wall time of ``repeats`` calls (s)."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from timing import best_of
 
 
 def main() -> None:
