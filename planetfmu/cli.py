@@ -29,6 +29,8 @@ from .signals.couplings import COUPLINGS
 
 __all__ = ["main", "main_exit"]
 
+FMI_VERSIONS = ("2", "3")  # --fmi-version of build-fmus and cosim
+
 
 class UsageError(Exception):
     """A command-line usage problem (exit 2)."""
@@ -86,6 +88,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--column", default="signal", help="column to analyse (default signal)")
     p.add_argument("--out", metavar="TABLE.csv", help="also write the table as CSV")
 
+    def fmi_version_option(p, text):
+        p.add_argument("--fmi-version", choices=FMI_VERSIONS, default="2", metavar="{2,3}", help=text)
+
     p = sub.add_parser("cosim", help="run the FMUs under a co-simulation master and write a record (.csv or .npz)")
     config_option(p)
     run_options(p)
@@ -96,6 +101,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="samples per communication step: run the FMUs built with --frame-size K (default 1)")
     p.add_argument("--step", type=float, metavar="H",
                    help="communication step in s; the record's sample rate is then K/H (default K/--sample-rate)")
+    fmi_version_option(p, "run the FMI 2.0 FMUs (default) or the FMI 3.0 ones (*_fmi3.fmu; --master fmpy only)")
 
     p = sub.add_parser("build-fmus", help="build PlanetaryGearbox.fmu and RingSensor.fmu")
     config_option(p)
@@ -109,6 +115,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="samples per communication step, fixed at build (default 1: scalar outputs)")
     p.add_argument("--step", type=float, metavar="H",
                    help="communication step the system files state, in s (default K/--sample-rate)")
+    fmi_version_option(p, "2 (default): FMI 2.0 with pythonfmu; 3: FMI 3.0 with pythonfmu3, *_fmi3.fmu, frames as arrays")
 
     p = sub.add_parser("paper", help="reproduce the paper's figures and Table 3 through the FMUs")
     config_option(p)
@@ -258,7 +265,21 @@ def _cosim(args) -> None:
                 )
             args.sample_rate = rate  # the record's rate, K samples per step
         extra = dict(frame_size=args.frame_size, step=args.step)
-    _run_to_csv(args, iter_cosimulation, fmu_dir=args.fmu_dir, master=args.master, **extra)
+    runner = iter_cosimulation
+    if args.fmi_version == "3":
+        if args.master != "fmpy":
+            why = ("libcosim (libcosimpy 0.0.6) has no FMI 3.0 support" if args.master == "libcosim"
+                   else "fmpy's SSP runner runs the FMI 2.0 SSP packages of build-fmus --system only")
+            raise InputError(f"--master {args.master} cannot run FMI 3.0 FMUs: {why}; use --master fmpy with --fmi-version 3")
+        from .masters.fmi3_master import iter_run
+
+        def runner(gearset, master, **options):  # noqa: ARG001 - the master is fmpy
+            return iter_run(gearset, **options)
+
+        extra["master"] = "fmpy-fmi3"  # the record's runner
+        _run_to_csv(args, runner, fmu_dir=args.fmu_dir, **extra)
+        return
+    _run_to_csv(args, runner, fmu_dir=args.fmu_dir, master=args.master, **extra)
 
 
 def _build_fmus(args) -> None:
@@ -271,8 +292,15 @@ def _build_fmus(args) -> None:
         raise InputError("--step, --sample-rate and --no-antialias set the system files: give them with --system")
     if args.step is not None and args.sample_rate is not None:
         raise InputError("give either --step (the communication step) or --sample-rate, not both")
+    if args.fmi_version == "3" and args.system:
+        raise InputError(
+            "--system writes OSP/SSP files for the FMI 2.0 FMUs (libcosim 0.0.6 has no FMI 3.0 support): "
+            "give --system without --fmi-version 3"
+        )
     if args.sample_rate is None:
         args.sample_rate = DEFAULT_SAMPLE_RATE
+    if args.fmi_version == "3":
+        from .fmi.build_fmi3 import build_fmus_fmi3 as build_fmus
     built = build_fmus(gearset, args.out, force=args.force, frame_size=args.frame_size)
     for path in (built.gearbox, built.sensor):
         state = "built" if path.stem in built.rebuilt else "up to date"

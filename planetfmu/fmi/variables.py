@@ -217,13 +217,15 @@ def frame_names(names, frame_size: int) -> list[str]:
     return [frame_name(name, k) for name in names for k in range(1, frame_size + 1)]
 
 
-def fmu_file_name(name: str, frame_size: int = 1) -> str:
+def fmu_file_name(name: str, frame_size: int = 1, fmi_version: int = 2) -> str:
     """File name of the FMU ``name`` built with ``frame_size`` K: ``name.fmu``, or ``name_K<K>.fmu`` for K > 1.
 
     FMUs of different K differ in their variables, so they are kept apart
-    in one folder.
+    in one folder.  An FMI 3.0 build (``fmi_version`` 3) appends ``_fmi3``:
+    ``name_fmi3.fmu``, ``name_K<K>_fmi3.fmu``.
     """
-    return f"{name}.fmu" if frame_size == 1 else f"{name}_K{frame_size}.fmu"
+    stem = name if frame_size == 1 else f"{name}_K{frame_size}"
+    return f"{stem}.fmu" if fmi_version == 2 else f"{stem}_fmi{fmi_version}.fmu"
 
 
 def _check_frame_size(frame_size) -> int:

@@ -1,0 +1,150 @@
+"""PlanetaryGearbox: FMI 3.0 co-simulation slave over planetfmu's GearboxStream (pythonfmu3).
+
+The FMI 3 twin of planetary_gearbox.py, with the same variables, physics and
+refusals: inputs input_speed (rad/s) and input_torque (N*m) are held over each
+communication step; outputs are the state at its end (or, with the parameter
+antialias, the DAQ-like acquisition delayed by acquisition_delay_steps).
+Built with a frame size K > 1, each vibration channel and carrier_angle_frame
+is one Float64 array of K samples (delayed by acquisition_delay_samples with
+antialias) beside the undelayed carrier_angle, carrier_speed, mesh_frequency.
+pythonfmu3 0.3.4 never hands the slave fmi3EnterInitializationMode's
+startTime, so the stream takes its clock from the first fmi3DoStep.
+"""
+
+import importlib
+
+import pythonfmu3
+from pythonfmu3 import Fmi3Slave
+from pythonfmu3.enums import Fmi3Status
+
+LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
+fmi = importlib.import_module(LIBRARY + ".fmi.variables")
+fmi3 = importlib.import_module(LIBRARY + ".fmi.fmi3")
+streaming = importlib.import_module(LIBRARY + ".runs.stream")
+errors = importlib.import_module(LIBRARY + ".errors")
+kinematics = importlib.import_module(LIBRARY + ".dynamics.kinematics")
+np = importlib.import_module("numpy")
+
+NOT_INITIALISED = (
+    "the instance has no initialised state to step from (it was not initialised, was terminated, "
+    "or a state saved before fmi3ExitInitializationMode or after fmi3Terminate was restored); "
+    "restore a state saved in step mode"
+)
+
+
+@fmi3.survive_hook_errors  # pythonfmu3 0.3.4 double-releases a slave whose hook raised
+class PlanetaryGearbox(Fmi3Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.author = "planetfmu"
+        self.description = "Planetary gear set vibration: Lin & Parker model, square-wave mesh stiffness, exact integration"
+        self._base = fmi.gearset_from_resources(self.resources)
+        self._frame_size = fmi.frame_size_from_resources(self.resources)
+        self._specs, variables = fmi3.slave_variables("PlanetaryGearbox", self._base, self._frame_size)
+        fmi3.register(self, variables, pythonfmu3)  # `time` included
+        self._channels = fmi.output_names(self._base.geometry.planets)  # the engine's channels, in its order
+        self._stream = None
+        self._clock_set = False  # the stream's clock taken from the first step (pythonfmu3 drops startTime)
+
+    def exit_initialization_mode(self):
+        self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque)
+        self._clock_set = False
+        out = self._stream.outputs()
+        self._publish_scalars(out)
+        if self._frame_size == 1:
+            self.acquisition_delay_steps = self._stream.delay_steps
+            self.__dict__.update(zip(self._channels, out.values.tolist()))
+        else:
+            self.acquisition_delay_samples = self._stream.delay_samples
+            K = self._frame_size
+            for name, value in zip(self._channels, out.values.tolist()):
+                self.__dict__[name] = np.full(K, value)
+            self.carrier_angle_frame = np.full(K, out.carrier_angle)
+
+    def _new_stream(self, parameters, input_speed, input_torque, start_time=0.0):
+        try:
+            gearset = fmi.gearset_from_parameters(parameters, self._base)
+            return streaming.GearboxStream(
+                gearset,
+                antialias=parameters["antialias"],
+                input_speed=input_speed,
+                input_torque=input_torque,
+                start_time=start_time,
+                frame_size=self._frame_size,
+            )
+        except (errors.ConfigError, errors.InputError) as error:
+            self.log(f"PlanetaryGearbox: {fmi.fmu_message(error)}", Fmi3Status.error)
+            raise
+
+    def terminate(self):
+        self._stream = None
+
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["_clock_set"] = self._clock_set
+        state["_stream"] = None if self._stream is None else self._stream.get_state()
+        # The inputs the engine holds (the input variables may hold a value a refused step did not take).
+        engine = None if self._stream is None else self._stream.engine
+        state["_stream_inputs"] = None if engine is None else [engine.input_speed, engine.input_torque]
+        return state
+
+    def _set_fmu_state(self, state):
+        state = dict(state)
+        saved = state.pop("_stream", None)
+        inputs = state.pop("_stream_inputs", None)
+        clock_set = bool(state.pop("_clock_set", True))
+        stream = None
+        if saved is not None:
+            # Rebuild from the saved parameters and engine inputs before anything changes.
+            parameters = {s.name: state[s.name] for s in self._specs if s.causality == "parameter"}
+            try:
+                speed, torque = (float(value) for value in inputs)
+            except (TypeError, ValueError) as error:
+                reason = f"PlanetaryGearbox: cannot restore the FMU state: no engine inputs ({error})"
+                self.log(reason, Fmi3Status.error)
+                raise ValueError(reason) from None
+            stream = self._new_stream(parameters, speed, torque)
+            try:
+                stream.set_state(saved)
+            except errors.InputError as error:
+                self.log(f"PlanetaryGearbox: cannot restore the FMU state: {error}", Fmi3Status.error)
+                raise
+        super()._set_fmu_state(state)
+        self._stream = stream
+        self._clock_set = clock_set
+
+    def do_step(self, current_time, step_size):
+        where = f"PlanetaryGearbox at t = {current_time!r} s"
+        if self._stream is None:
+            self.log(f"{where}: {NOT_INITIALISED}", Fmi3Status.error)
+            return False
+        if not self._clock_set:
+            self._start_clock(current_time)
+        try:
+            out = self._stream.step(step_size, self.input_speed, self.input_torque, at=current_time)
+        except errors.InputError as error:
+            self.log(f"{where}: {fmi.fmu_message(error)}", Fmi3Status.error)
+            return False
+        self._clock_set = True
+        self.time = self._stream.time
+        self._publish_scalars(out)
+        if self._frame_size == 1:
+            self.__dict__.update(zip(self._channels, out.values.tolist()))
+        else:
+            values = out.values.T  # (channels, K)
+            for c, name in enumerate(self._channels):
+                self.__dict__[name] = values[c].copy()
+            self.carrier_angle_frame = np.array(out.carrier_angle_frame, dtype=float)
+        return True
+
+    def _start_clock(self, current_time):
+        """Put the stream's initial state at ``current_time`` (a finite number), which only relabels time."""
+        if current_time == current_time and abs(current_time) != float("inf"):
+            state = self._stream.get_state()
+            state["time"] = float(current_time)
+            self._stream.set_state(state)
+
+    def _publish_scalars(self, out):
+        self.carrier_angle = out.carrier_angle
+        self.carrier_speed = out.carrier_speed
+        self.mesh_frequency = kinematics.mesh_frequency(self._stream.gearset, out.carrier_speed)
