@@ -32,7 +32,7 @@ from planetfmu.errors import FmuError  # noqa: E402
 from planetfmu.fmi.build import build_fmus  # noqa: E402
 from planetfmu.fmi.build_fmi3 import build_fmus_fmi3, complete_description, start_text  # noqa: E402
 from planetfmu.fmi.fmi3 import Fmi3Variable, fmi3_declarations, fmi3_variables  # noqa: E402
-from planetfmu.fmi.variables import FmuDeclarations, declarations, sensor_variables  # noqa: E402
+from planetfmu.fmi.variables import FmuDeclarations, sensor_variables  # noqa: E402
 from planetfmu.masters import cosimulate  # noqa: E402
 from planetfmu.masters.fmi3_master import Fmu3Instance, iter_run  # noqa: E402
 from planetfmu.runs.record import Record  # noqa: E402
@@ -140,6 +140,23 @@ def test_time_is_declared_independent(fmu_dir):
             assert [(e.tag, e.get("name"), e.get("variability"), e.get("unit"), e.get("start")) for e in independent] == [
                 ("Float64", "time", "continuous", "s", None)], name
     assert fmi3_variables(sensor_variables(GEARSET, 5), 5)[0].name == "time"
+    # Without it, fmpy's validation fails.
+    from fmpy.validation import validate_fmu
+
+    with zipfile.ZipFile(fmu_dir / NAMES[1][1]) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    variables = root.find("ModelVariables")
+    variables.remove(next(e for e in variables if e.get("name") == "time"))
+    structure = root.find("ModelStructure")  # value references stay valid: time (0) is not referenced there
+    assert all(e.get("valueReference") != "0" for e in structure)
+    folder = Path(tempfile.mkdtemp(prefix="no_time_"))
+    try:
+        with zipfile.ZipFile(fmu_dir / NAMES[1][1]) as archive:
+            archive.extractall(folder)
+        (folder / "modelDescription.xml").write_bytes(ET.tostring(root, encoding="UTF-8", xml_declaration=True))
+        assert "Exactly one independent variable must be defined." in validate_fmu(str(folder))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _plain(path, name="plain"):
@@ -176,7 +193,6 @@ def test_set_float64_of_an_array_input(fmu_dir):
         np.testing.assert_array_equal(values[K:].reshape(N, K).T, mf)
         # The input holds what was set, element by element.
         np.testing.assert_array_equal(fmu.getFloat64([refs["v_2"]], K), vibrations[:, 1])
-        # A wrong number of values is refused (fatal, as any exception in pythonfmu3), not stored.
         fmu.terminate()
     finally:
         fmu.freeInstance()
@@ -444,7 +460,7 @@ def test_cli_refuses_bad_fmi_version_options_in_one_line(argv, words, tmp_path, 
     assert not list(tmp_path.iterdir())  # nothing built or written
 
 
-def test_declarations_json_round_trip_of_state_is_plain(fmu_dir):
+def test_serialised_state_is_plain_json(fmu_dir):
     """The FMU state is JSON (pythonfmu3 serialises it so): arrays as lists, no numpy objects."""
     fmu, refs, folder = _plain(fmu_dir / NAMES[50][0], "json")
     try:
