@@ -476,3 +476,29 @@ def test_serialised_state_is_plain_json(fmu_dir):
         fmu.terminate()
         fmu.freeInstance()
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def test_unreadable_state_is_refused_with_its_reason(fmu_dir):
+    """A blob that is no serialised state is refused when applied (fatal, logged), not when deserialised."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi3 import FMU3Slave
+
+    path = fmu_dir / NAMES[50][0]
+    description = read_model_description(str(path))
+    folder = tempfile.mkdtemp(prefix="bad_state_")
+    extract(str(path), folder)
+    log = []
+    fmu = FMU3Slave(guid=description.guid, unzipDirectory=folder,
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="bad_state")
+    fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: log.append(message.decode()))
+    try:
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        state = fmu.deserializeFMUState(b"not a state")
+        with pytest.raises(FMICallException, match="status 4"):
+            fmu.setFMUState(state)
+        assert any("cannot restore the FMU state: not a serialised state" in line for line in log), log
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(folder, ignore_errors=True)
