@@ -1,165 +1,311 @@
-"""A run-up through the FMUs: the sun speed climbs in holds, and the mesh line of the transducer signal follows.
+"""A run-up through the FMUs: the sun speed ramps, the mesh harmonics sweep across the natural frequencies.
 
-    python simulations/run_up.py [FIGURE.png]
+    python simulations/run_up.py [--duration S] [--spectrogram FILE.png] [--order-map FILE.png] ...
 
-The speed changes every ``hold`` seconds (a staircase), since every new speed
-costs one modal decomposition of the model (about 5 ms here).  Each hold is
-long enough (20 ms by default: 9 to 20 mesh cycles, a 50 Hz resolution) to
-find the mesh line of the signal in its spectrum; the figure shows each
-hold's spectrum, the kinematic mesh frequency Zr*f_c of its speed and the
-line found.
+The fmpy master drives the frame FMUs (50 samples per 1 ms communication
+step: a 50 kHz record) with a sun speed that ramps linearly from 10 % to
+100 % of the gear set's operating speed over 10 s, changing at every
+communication step.  The script writes two figures:
+
+* a spectrogram of the transducer signal, time against frequency, with the
+  natural frequencies (``planetfmu modes``) as horizontal lines and the mesh
+  harmonics k*Zr*f_c(t) as rising curves;
+* an order map over the carrier's orders against the sun speed, where the
+  mesh harmonics are the horizontal lines at orders k*Zr and a natural
+  frequency f_n is the curve f_n/f_c, with the tracked mesh orders beneath.
+
+Where a mesh harmonic meets a mode it excites and the sensor sees (the
+paper coupling sees the ring's translation: translational modes, excited
+by harmonics 1 and 3 of the paper's set), the response peaks.  The script
+prints each crossing, the frequency at which the tracked harmonic peaked
+and the run time.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
+import time as clock
 from pathlib import Path
 
 import numpy as np
 
 from planetfmu.config import GearSet
-from planetfmu.masters import cosimulate
-from planetfmu.fmi.build import DEFAULT_FMU_DIR
-from planetfmu.runs.inputs import InputSchedule
 from planetfmu.dynamics.kinematics import carrier_speed
+from planetfmu.dynamics.modes import natural_modes
+from planetfmu.errors import InputError
+from planetfmu.fmi.build import DEFAULT_FMU_DIR
+from planetfmu.masters import cosimulate
+from planetfmu.runs.inputs import InputSchedule
+from planetfmu.signals.orders import order_map, order_track, ridge, spectrogram
 
-# Zero padding of each hold's spectrum: the peak is located to 1/16 of a bin.
-PADDING = 16
-# The mesh line is searched within +/-30 % of Zr*f_c: wide enough to hold the
-# neighbouring holds' mesh frequencies, so a line that did not move is found
-# where it stayed, and narrow enough to exclude the other mesh harmonics.
-BAND = 0.3
+HARMONICS = (1, 2, 3)
+# Segment of the tracked mesh orders, in carrier revolutions.  The paper
+# coupling's sidebands sit N = 4 orders from each mesh order (docs/model.md,
+# 'Sidebands'); a Hann window of R revolutions has zeros at multiples of 1/R
+# from 2/R on, so R = 1/2 rejects the sidebands at +/-4 and +/-8 exactly and
+# is the shortest segment (the finest speed resolution) that does.
+TRACK_REVOLUTIONS = 0.5
+# Order map segments: one revolution resolves every order (1 order apart).
+MAP_REVOLUTIONS = 1.0
+# Spectrogram window (s): 50 ms is 20 Hz resolution, and long enough that the
+# mesh line's sidebands (N*f_c = 43 Hz apart at full speed) separate from it.
+WINDOW = 0.05
+# A tracked harmonic's peak is searched within +/-5 % of a crossing: wider than
+# the half-power bandwidth of the modes (2*zeta = b*omega_n: 1.6 % at 500 Hz,
+# 2.8 % at 900 Hz with b = 5e-6 s) and the gyroscopic split (about +/-1 %),
+# narrower than the gap to the next mode (the closest visible pairs are 30 % apart).
+PEAK_BAND = 0.05
 
 
-def hold_spectrum(signal, sample_rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """Hann-windowed, zero-padded amplitude spectrum of one hold: frequency (Hz), amplitude (signal unit)."""
-    x = np.asarray(signal, dtype=float)
-    window = np.hanning(x.size + 1)[:-1]
-    size = PADDING * x.size
-    amplitude = 2 * np.abs(np.fft.rfft(x * window, size)) / window.sum()
-    return np.fft.rfftfreq(size, 1 / sample_rate), amplitude
+def ramp_schedule(gearset: GearSet, *, start_fraction: float, end_fraction: float, duration: float,
+                  step: float, frame_size: int = 50) -> InputSchedule:
+    """A sun-speed ramp sampled once per communication step.
 
-
-def mesh_lines(record, gearset: GearSet, starts: np.ndarray, hold: float) -> dict:
-    """For each hold: the kinematic mesh frequency and the strongest signal line near it.
+    Row m holds the ramp's speed at the middle of step m, t_m + step/2,
+    t_m = m*step, so the carrier angle follows the continuous ramp to second
+    order in the step.  Rows m >= 1 start half a sample (step/(2*frame_size))
+    before t_m: the master samples the schedule at k/fs, which rounds to
+    either side of m*step, and a row starting exactly at t_m would leave some
+    steps with the speed of the step before.
 
     Parameters
     ----------
-    record : Record
-        The run.
     gearset : GearSet
-    starts : ndarray
-        Start of each hold (s).
-    hold : float
-        Hold length (s).
+        Supplies the operating speed (100 %) and the torque, held.
+    start_fraction, end_fraction : float
+        Sun speed at t = 0 and t = ``duration`` as fractions of the operating speed (-).
+    duration : float
+        Ramp length (s).
+    step : float
+        Communication step (s).
+    frame_size : int
+        Samples per step K (-): fixes the half-sample lead of the rows.
 
     Returns
     -------
-    dict
-        ``start`` (s), ``sun_speed`` (rad/s), ``expected_hz`` (Zr*f_c of the
-        hold's speed), ``measured_hz`` (the peak), ``resolution_hz`` (1/hold)
-        as arrays over the holds, and ``spectra`` (per hold, the frequency and
-        amplitude arrays of :func:`hold_spectrum`).
+    InputSchedule
+
+    Raises
+    ------
+    InputError
+        If a fraction is negative, the duration or step is not positive, or
+        the duration holds fewer than two steps.
     """
-    g = gearset.geometry
-    speeds, expected, measured, spectra = [], [], [], []
-    for start in starts:
-        inside = (record.time >= start - 1e-12) & (record.time < start + hold - 1e-12)
-        speed = float(record.input_speed[inside][0])
-        f_mesh = g.ring_teeth * carrier_speed(gearset, speed) / (2 * math.pi)
-        frequency, amplitude = hold_spectrum(record.signal[inside], record.sample_rate)
-        near = np.abs(frequency - f_mesh) <= BAND * f_mesh
-        speeds.append(speed)
-        expected.append(f_mesh)
-        measured.append(float(frequency[near][np.argmax(amplitude[near])]))
-        spectra.append((frequency, amplitude))
-    return {
-        "start": np.asarray(starts, dtype=float),
-        "sun_speed": np.array(speeds),
-        "expected_hz": np.array(expected),
-        "measured_hz": np.array(measured),
-        "resolution_hz": 1.0 / hold,
-        "spectra": spectra,
-    }
+    for name, value in (("duration", duration), ("step", step)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise InputError(f"{name} must be a finite number > 0 s, got {value!r}")
+    for name, value in (("start_fraction", start_fraction), ("end_fraction", end_fraction)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
+    steps = int(round(duration / step))
+    if steps < 2:
+        raise InputError(f"duration ({duration!r} s) must hold at least two steps of {step!r} s")
+    points = np.arange(steps) * step
+    full = gearset.operation.input_speed
+    speed = full * (start_fraction + (end_fraction - start_fraction) * (points + step / 2) / duration)
+    times = np.where(points > 0, points - step / (2 * frame_size), 0.0)
+    return InputSchedule(times, speed, np.full(steps, gearset.operation.input_torque))
 
 
-def draw(lines: dict, hold: float, path) -> Path:
-    """Write the figure: each hold's spectrum (dB) over time, Zr*f_c and the line found."""
-    from matplotlib.figure import Figure  # only the figure needs matplotlib
-
-    frequency = np.linspace(0.0, 1.5 * lines["expected_hz"].max(), 600)
-    # On one frequency grid, in case the last hold is shorter than the others.
-    amplitude = np.array([np.interp(frequency, f, a) for f, a in lines["spectra"]])
-    levels = 20 * np.log10(np.maximum(amplitude / amplitude.max(), 1e-12))
-    edges = np.append(lines["start"], lines["start"][-1] + hold)
-    centres = lines["start"] + hold / 2
-    fig = Figure(figsize=(9.0, 5.0), dpi=120, layout="constrained")
-    ax = fig.subplots()
-    image = ax.pcolormesh(centres, frequency, levels.T, shading="nearest", cmap="viridis",
-                          vmin=-60.0, vmax=0.0)
-    ax.step(edges, np.append(lines["expected_hz"], lines["expected_hz"][-1]), where="post", color="white",
-            ls="--", lw=1.0, label="Zr f_c of the commanded speed")
-    ax.plot(centres, lines["measured_hz"], "o", color="red", ms=4, label="strongest line near it")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("frequency (Hz)")
-    ax.set_title("Run-up through the FMUs: the mesh line of the transducer signal follows the speed")
-    ax.legend(loc="upper left", fontsize="small")
-    fig.colorbar(image, ax=ax, label="amplitude (dB re the largest)")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+def ramp_carrier_frequency(gearset: GearSet, start_fraction: float, end_fraction: float, duration: float, t):
+    """Carrier rotation frequency f_c (Hz) of the continuous ramp at instants ``t`` (s)."""
+    sun = gearset.operation.input_speed * (start_fraction + (end_fraction - start_fraction) * np.asarray(t) / duration)
+    return carrier_speed(gearset, sun) / (2 * math.pi)
 
 
-def run(*, start_rpm=1000.0, end_rpm=2183.6, duration=0.4, hold=0.02, fmu_dir=DEFAULT_FMU_DIR, gearset=None,
-        figure=None) -> dict:
-    """Run the staircase through the FMUs and find the mesh line in every hold.
+def resonance_peaks(gearset: GearSet, tracks: dict, crossings) -> list[dict]:
+    """For each visible crossing: where the tracked harmonic peaked near it.
+
+    Returns
+    -------
+    list of dict
+        ``harmonic``, ``mode`` (Mode), ``natural_hz``, ``peak_hz`` (the
+        harmonic's frequency at the largest tracked amplitude within
+        +/-PEAK_BAND of the natural frequency, refined by a parabola through
+        the log amplitudes), ``peak_amplitude`` and ``edge_amplitude`` (the
+        largest at the ends of that band), or ``peak_hz`` None if the run
+        does not cover the band.
+    """
+    out = []
+    for crossing in crossings:
+        if not crossing.visible:
+            continue
+        track = tracks[crossing.harmonic]
+        f = track.frequency
+        fn = crossing.mode.frequency_hz
+        inside = np.flatnonzero(np.abs(f - fn) <= PEAK_BAND * fn)
+        row = {"harmonic": crossing.harmonic, "mode": crossing.mode, "natural_hz": fn, "peak_hz": None,
+               "peak_amplitude": None, "edge_amplitude": None}
+        a = track.amplitude
+        i = int(inside[np.argmax(a[inside])]) if inside.size else 0
+        # A maximum only if it is not where the band or the record ends.
+        if inside.size >= 3 and inside[0] < i < inside[-1]:
+            peak = f[i]
+            lo, mid, hi = np.log(a[i - 1 : i + 2])
+            curvature = lo - 2 * mid + hi
+            if curvature < 0:
+                # Segments are uniform in angle, nearly uniform in frequency over three of them.
+                peak = f[i] + 0.5 * (lo - hi) / curvature * (f[i + 1] - f[i - 1]) / 2
+            row.update(peak_hz=float(peak), peak_amplitude=float(a[i]),
+                       edge_amplitude=float(max(a[inside[0]], a[inside[-1]])))
+        out.append(row)
+    return out
+
+
+def run(*, duration: float = 10.0, start_fraction: float = 0.1, end_fraction: float = 1.0, frame_size: int = 50,
+        step: float = 1e-3, fmu_dir=DEFAULT_FMU_DIR, gearset: GearSet | None = None, spectrogram_path=None,
+        order_map_path=None, window: float = WINDOW, progress: bool = False, record=None) -> dict:
+    """Run the ramp through the FMUs and analyse it.
 
     Parameters
     ----------
-    start_rpm, end_rpm : float
-        Sun speed of the first hold and the end of the ramp the holds sample (rpm).
     duration : float
-        Record length (s).
-    hold : float
-        Length of each speed hold (s).
+        Ramp and record length (s).
+    start_fraction, end_fraction : float
+        Sun speed at the start and the end as fractions of the operating speed (-).
+    frame_size : int
+        Samples per communication step K (-); the record comes at K/step.
+    step : float
+        Communication step H (s); the speed changes at every one.
     fmu_dir : str or Path
         Where the FMUs are (built if missing or stale).
     gearset : GearSet, optional
         Default the paper's Table 1.
-    figure : str or Path, optional
-        Write the figure of :func:`draw` there.
+    spectrogram_path, order_map_path : str or Path, optional
+        Write the figures there (PNG).
+    window : float
+        Spectrogram window (s).
+    progress : bool
+        Show the master's progress bar.
+    record : Record, optional
+        Analyse this record of the same ramp instead of running the FMUs.
 
     Returns
     -------
     dict
-        ``record``; ``commanded_carrier_speed`` and ``recorded_carrier_speed``
-        (from the carrier angle) per sample (rad/s); ``holds`` (:func:`mesh_lines`);
-        ``figure`` (Path or None).
+        ``record``; ``inputs`` (the InputSchedule); ``seconds`` (co-simulation
+        wall time, s); ``modes`` (stationary natural modes); ``spectrogram``;
+        ``mesh_ridge`` (the strongest line within +/-10 % of Zr*f_c(t) in each
+        spectrogram segment, :class:`~planetfmu.signals.orders.Ridge`);
+        ``order_map``; ``tracks`` (harmonic -> OrderTrack of order k*Zr);
+        ``crossings`` (:func:`planetfmu.reports.run_up.resonance_crossings`);
+        ``peaks`` (:func:`resonance_peaks`); ``figures`` (paths written).
     """
+    from planetfmu.reports.run_up import order_map_figure, resonance_crossings, spectrogram_figure
+
     gearset = gearset or GearSet()
-    starts = np.arange(0.0, duration - 1e-12, hold)
-    rpm = start_rpm + (end_rpm - start_rpm) * starts / duration
-    speeds = rpm * 2 * math.pi / 60
-    inputs = InputSchedule(starts, speeds, np.full(starts.size, gearset.operation.input_torque))
-    record = cosimulate(gearset, fmu_dir=fmu_dir, duration=duration, inputs=inputs)
-    recorded = np.gradient(record.carrier_angle, record.time)
-    commanded = np.array([carrier_speed(gearset, s) for s in record.input_speed])
-    holds = mesh_lines(record, gearset, starts, hold)
-    path = draw(holds, hold, figure) if figure is not None else None
+    zr = gearset.geometry.ring_teeth
+    inputs = ramp_schedule(gearset, start_fraction=start_fraction, end_fraction=end_fraction, duration=duration,
+                           step=step, frame_size=frame_size)
+    started = clock.perf_counter()
+    if record is None:
+        record = cosimulate(gearset, fmu_dir=fmu_dir, duration=duration, inputs=inputs, frame_size=frame_size,
+                            step=step, progress=progress)
+    seconds = clock.perf_counter() - started
+    fs = record.sample_rate
+    fc_of = lambda t: ramp_carrier_frequency(gearset, start_fraction, end_fraction, duration, t)  # noqa: E731
+    top = 1.15 * max(HARMONICS) * zr * float(fc_of(duration))
+    spectra = spectrogram(record.signal, fs, window_duration=window, overlap=0.75, padding=4,
+                          max_frequency=min(top, fs / 2), start_time=float(record.time[0]))
+    mesh = ridge(spectra, zr * fc_of(spectra.time), band=0.1)
+    orders = order_map(record.time, record.carrier_angle, record.signal, revolutions=MAP_REVOLUTIONS,
+                       overlap=0.9, max_order=1.15 * max(HARMONICS) * zr)
+    tracks = {k: order_track(record.time, record.carrier_angle, record.signal, k * zr,
+                             revolutions=TRACK_REVOLUTIONS, overlap=0.9) for k in HARMONICS}
+    modes = natural_modes(gearset)
+    crossings = resonance_crossings(gearset, modes, (float(fc_of(0.0)), float(fc_of(duration))), HARMONICS)
+    peaks = resonance_peaks(gearset, tracks, crossings)
+    figures = []
+    if spectrogram_path is not None:
+        t_line = np.linspace(record.time[0], record.time[-1], 200)
+        figure = spectrogram_figure(spectra, modes=modes, mesh_time=t_line, mesh_frequency=zr * fc_of(t_line),
+                                    harmonics=HARMONICS)
+        figures.append(_save(figure, spectrogram_path))
+    if order_map_path is not None:
+        ratio = gearset.geometry.sun_teeth / (gearset.geometry.sun_teeth + gearset.geometry.ring_teeth)
+        figure = order_map_figure(orders, modes=modes, mesh_order=zr, harmonics=HARMONICS,
+                                  speed_scale=60 / ratio, speed_label="sun speed (rpm)",
+                                  tracks=list(tracks.values()))
+        figures.append(_save(figure, order_map_path))
     return {
         "record": record,
-        "commanded_carrier_speed": commanded,
-        "recorded_carrier_speed": recorded,
-        "holds": holds,
-        "figure": path,
+        "inputs": inputs,
+        "seconds": seconds,
+        "modes": modes,
+        "spectrogram": spectra,
+        "mesh_ridge": mesh,
+        "order_map": orders,
+        "tracks": tracks,
+        "crossings": crossings,
+        "peaks": peaks,
+        "figures": figures,
     }
 
 
+def _save(figure, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.save(path)
+    return path
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="run_up.py",
+        description="Run-up through the FMUs (fmpy master, frame FMUs): the sun speed ramps linearly and "
+        "changes every communication step; writes a spectrogram and an order map with the natural "
+        "frequencies and the mesh harmonics drawn over.",
+    )
+    parser.add_argument("--duration", type=float, default=10.0, help="ramp length in s (default 10)")
+    parser.add_argument("--start", type=float, default=0.1, metavar="FRACTION",
+                        help="initial sun speed as a fraction of the operating speed (default 0.1)")
+    parser.add_argument("--end", type=float, default=1.0, metavar="FRACTION",
+                        help="final sun speed as a fraction of the operating speed (default 1.0)")
+    parser.add_argument("--frame-size", type=int, default=50, metavar="K",
+                        help="samples per communication step (default 50)")
+    parser.add_argument("--step", type=float, default=1e-3, metavar="H",
+                        help="communication step in s (default 0.001: with K = 50 a 50 kHz record)")
+    parser.add_argument("--spectrogram", default="results/run_up_spectrogram.png", metavar="FILE.png",
+                        help="spectrogram figure (default results/run_up_spectrogram.png)")
+    parser.add_argument("--order-map", default="results/run_up_order_map.png", metavar="FILE.png",
+                        help="order map figure (default results/run_up_order_map.png)")
+    parser.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR",
+                        help=f"where the FMUs are built (default {DEFAULT_FMU_DIR})")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        result = run(duration=args.duration, start_fraction=args.start, end_fraction=args.end,
+                     frame_size=args.frame_size, step=args.step, fmu_dir=args.fmu_dir,
+                     spectrogram_path=args.spectrogram, order_map_path=args.order_map,
+                     progress=not args.no_progress)
+    except (InputError, ValueError) as error:
+        print(f"run_up.py: error: {error}", file=sys.stderr)
+        return 2
+    record, mesh = result["record"], result["mesh_ridge"]
+    steps = int(round(args.duration / args.step))
+    print(f"co-simulation: {record.time.size} samples at {record.sample_rate:.0f} Hz, {steps} steps, "
+          f"{result['seconds']:.1f} s ({1e3 * result['seconds'] / steps:.1f} ms per step)")
+    error = mesh.frequency - mesh.expected
+    print(f"mesh line vs Zr*f_c(t): mean {np.mean(error):+.2f} Hz, largest |error| {np.max(np.abs(error)):.2f} Hz "
+          f"over {error.size} spectrogram segments")
+    for row in result["peaks"]:
+        mode = row["mode"]
+        if row["peak_hz"] is None:
+            print(f"harmonic {row['harmonic']} x {mode.frequency_hz:7.1f} Hz {mode.type}: not covered by the run")
+            continue
+        print(f"harmonic {row['harmonic']} x {mode.frequency_hz:7.1f} Hz {mode.type}: tracked peak at "
+              f"{row['peak_hz']:7.1f} Hz ({100 * (row['peak_hz'] / mode.frequency_hz - 1):+.2f} %), "
+              f"{row['peak_amplitude'] / row['edge_amplitude']:.1f} x the band's edges")
+    for path in result["figures"]:
+        print(f"figure: {path}")
+    return 0
+
+
 if __name__ == "__main__":
-    result = run(figure=sys.argv[1] if len(sys.argv) > 1 else "results/run_up.png")
-    holds = result["holds"]
-    for start, expected, measured in zip(holds["start"], holds["expected_hz"], holds["measured_hz"]):
-        print(f"t = {start:6.3f} s: Zr*f_c = {expected:7.1f} Hz, mesh line at {measured:7.1f} Hz")
-    print(f"figure: {result['figure']}")
+    sys.exit(main())

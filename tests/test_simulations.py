@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -114,48 +116,23 @@ def test_torque_step(fmu_dir):
         assert force.mean(axis=0) == pytest.approx(np.full(N, 300 / (N * base_radius)), rel=5e-3)
 
 
-def _peak_near(signal, sample_rate, expected, band=0.3, padding=16):
-    """Frequency (Hz) of the largest Hann-windowed, zero-padded spectrum value within +/-band of ``expected``."""
-    window = 0.5 - 0.5 * np.cos(2 * math.pi * np.arange(signal.size) / signal.size)
-    size = padding * signal.size
-    amplitude = np.abs(np.fft.rfft(signal * window, size))
-    frequency = np.arange(amplitude.size) * sample_rate / size
-    near = np.abs(frequency - expected) <= band * expected
-    return frequency[near][np.argmax(amplitude[near])]
-
-
-def test_run_up_mesh_line_follows_the_speed(fmu_dir, tmp_path):
-    # Three 30 ms holds from 1500 rpm: mesh frequencies 687, 791, 896 Hz,
-    # 3 bins (33 Hz) apart, clear of the lowest natural mode (about 500 Hz).
-    hold = 0.03
-    result = load("run_up").run(start_rpm=1500, end_rpm=2183.6, duration=3 * hold, hold=hold, fmu_dir=fmu_dir,
-                                figure=tmp_path / "run_up.png")
-    record = result["record"]
-    fs = record.sample_rate
-    changes = np.flatnonzero(np.diff(record.input_speed)) + 1
-    starts = np.concatenate([[0], changes])
-    stops = np.concatenate([changes, [record.time.size]])
-    assert starts.size == 3
-    expected, measured = [], []
-    for start, stop in zip(starts, stops):
-        sun = record.input_speed[start]
-        # Graja et al., section 6: f_c = f_s Zs/(Zs + Zr), GMF = Zr f_c.
-        f_mesh = ZR * ZS / (ZS + ZR) * sun / (2 * math.pi)
-        expected.append(f_mesh)
-        measured.append(_peak_near(record.signal[start:stop], fs, f_mesh))
-    expected, measured = np.array(expected), np.array(measured)
-    assert expected == pytest.approx([686.9, 791.2, 895.6], abs=0.1)
-    resolution = 1 / hold
-    # The search band (+/-30 %) holds the neighbouring holds' mesh frequencies,
-    # so a line that stayed put would be found where it stayed.
-    assert np.all(0.7 * expected[1:] < expected[:-1]) and np.all(expected[1:] < 1.3 * expected[:-1])
-    # In each hold the strongest line near it sits at Zr*f_c of that hold's speed ...
-    assert np.abs(measured - expected) == pytest.approx(0, abs=resolution)
-    # ... so it moves with the speed, by the kinematic step (3 bins).
-    assert np.diff(measured) == pytest.approx(np.diff(expected), abs=resolution)
-    assert np.all(np.diff(measured) > 2 * resolution)
-    # The script's own table (its figure's data) finds the same lines.
-    holds = result["holds"]
-    assert holds["expected_hz"] == pytest.approx(expected, rel=1e-12)
-    assert holds["measured_hz"] == pytest.approx(measured, abs=resolution / 16)
-    assert result["figure"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+def test_run_up_script_command_line():
+    # The run-up study (physics in tests/test_run_up.py): its options are
+    # documented, and bad input ends with status 2 and one line, no traceback.
+    script = str(SIMULATIONS / "run_up.py")
+    result = subprocess.run([sys.executable, script, "--help"], capture_output=True, text=True, check=True)
+    for option in ("--duration", "--start", "--end", "--spectrogram", "--order-map", "--frame-size", "--step",
+                   "--fmu-dir"):
+        assert option in result.stdout, option
+    bad = subprocess.run([sys.executable, script, "--duration", "-1"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "duration must be" in bad.stderr and "Traceback" not in bad.stderr
+    schedule = load("run_up").ramp_schedule(GearSet(), start_fraction=0.1, end_fraction=1.0, duration=10.0, step=1e-3)
+    # 10 s at 1 ms: a new speed every step, the mid-step speed of the 10 % -> 100 % ramp.
+    assert schedule.times.size == 10_000
+    full = GearSet().operation.input_speed
+    points = np.arange(10_000) * 1e-3
+    assert schedule.input_speed == pytest.approx(full * (0.1 + 0.9 * (points + 5e-4) / 10.0), rel=1e-12)
+    # Sampled at the instants k/fs the master uses, every step gets its own speed.
+    fs = 50 / 1e-3
+    speeds, _ = schedule.at(np.arange(0, 500_000, 50) / fs)
+    assert np.array_equal(speeds, schedule.input_speed)
