@@ -70,6 +70,7 @@ class PlanetaryGearbox(Fmi2Slave):
             return streaming.GearboxStream(
                 gearset,
                 antialias=parameters["antialias"],
+                exact_speed=parameters["exact_speed"],
                 input_speed=input_speed,
                 input_torque=input_torque,
                 start_time=self._start_time,
@@ -98,9 +99,8 @@ class PlanetaryGearbox(Fmi2Slave):
             # variables may hold a value a refused step did not take) before
             # anything changes.
             parameters = {s.name: state[s.name] for s in self._specs if s.causality == "parameter"}
-            engine = saved["engine"]
-            stream = self._new_stream(parameters, engine["input_speed"], engine["input_torque"])
             try:
+                stream = self._new_stream(parameters, *streaming.GearboxStream.saved_inputs(saved))
                 stream.set_state(saved)
             except errors.InputError as error:
                 self.log(f"PlanetaryGearbox: cannot restore the FMU state: {error}", Fmi2Status.error)

@@ -79,6 +79,9 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="run the model (library) and write a record (.csv or .npz)")
     config_option(p)
     run_options(p)
+    p.add_argument("--exact-speed", action="store_true",
+                   help="decompose the model at every distinct input speed (slow when it changes often) "
+                        "instead of interpolating between speed nodes while it changes")
 
     p = sub.add_parser("sidebands", help="line table k*f_mesh + m*f_c of a recorded signal")
     p.add_argument("record", metavar="FILE.csv|FILE.npz", help="record written by 'planetfmu simulate' or 'cosim'")
@@ -236,6 +239,7 @@ def _run_to_csv(args, runner, **extra) -> None:
         input_file=args.input_file,
         frame_size=extra.get("frame_size", 1),
         communication_step=extra.get("step"),
+        exact_speed=extra.get("exact_speed", False),
     )
     chunks = runner(gearset, coupling=args.coupling, antialias=antialias, progress=True, **options, **extra)
     rows = write_record(out, chunks, metadata, option="--out")
@@ -245,7 +249,7 @@ def _run_to_csv(args, runner, **extra) -> None:
 def _simulate(args) -> None:
     from .runs.batch import iter_simulation
 
-    _run_to_csv(args, iter_simulation)
+    _run_to_csv(args, iter_simulation, exact_speed=args.exact_speed)
 
 
 def _cosim(args) -> None:

@@ -11,7 +11,9 @@ STREAM_STEPS = 60
 
 
 def _batch(coupling: str, antialias: bool, inputs=None) -> dict[str, np.ndarray]:
-    record = pf.simulate(pf.GearSet(), duration=DURATION, coupling=coupling, antialias=antialias, inputs=inputs)
+    record = pf.simulate(
+        pf.GearSet(), duration=DURATION, coupling=coupling, antialias=antialias, inputs=inputs, exact_speed=True
+    )
     columns = dict(record.columns())
     columns["sun_mesh_force"] = record.sun_mesh_force
     columns["ring_mesh_force"] = record.ring_mesh_force
@@ -24,7 +26,7 @@ def _schedule():
 
 
 def _stream(antialias: bool) -> dict[str, np.ndarray]:
-    stream = pf.GearboxStream(pf.GearSet(), antialias=antialias)
+    stream = pf.GearboxStream(pf.GearSet(), antialias=antialias, exact_speed=True)
     speed = pf.GearSet().operation.input_speed
     angles, speeds, values = [], [], []
     for k in range(STREAM_STEPS):

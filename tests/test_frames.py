@@ -105,10 +105,11 @@ def test_frame_size_1_is_todays_stream_bit_for_bit(antialias):
 
 @pytest.mark.parametrize("antialias", [False, True], ids=["point", "antialias"])
 def test_frame_size_1_matches_the_golden_stream_written_before_frames(antialias):
-    # tests/golden holds the stream of before frames (tests/golden_cases.py, "stream_*").
+    # tests/golden holds the stream of before frames (tests/golden_cases.py, "stream_*"),
+    # on the exact path (a decomposition at each new speed).
     golden = np.load(Path(__file__).parent / "golden" / "records.npz")
     name = "stream_antialias" if antialias else "stream_point"
-    stream = GearboxStream(GEARSET, antialias=antialias, frame_size=1)
+    stream = GearboxStream(GEARSET, antialias=antialias, frame_size=1, exact_speed=True)
     frames = [
         stream.step_frame(2e-5, SPEED if k < 30 else 0.9 * SPEED, 150.0 if k < 40 else 200.0)
         for k in range(STREAM_STEPS)

@@ -235,18 +235,18 @@ def engine_pair(paper_gearset):
         lambda e, s: e.advance(1e-4, input_speed=s, sample_times=[5e-5]),
         lambda e, s: e.step(2e-5, s, 150.0),
         lambda e, s: e.step_means(2e-5, s, 150.0, 4),
-        lambda e, s: e.set_state({**e.get_state(), "input_speed": s}),
+        lambda e, s: e.set_state({**e.get_state(), "tracks": [{**e.get_state()["tracks"][0], "input_speed": s}]}),
     ],
     ids=["advance", "advance-samples", "step", "step_means", "set_state"],
 )
 def test_a_refused_speed_changes_nothing(engine_pair, call):
     engine, undisturbed = engine_pair
     before = engine.get_state()
-    cache = list(engine._cache)
+    cache = list(engine._cache), list(engine._nodes)
     with pytest.raises(InputError, match="unstable"):
         call(engine, 4861 * RPM)  # rho 1.15 with this damping
     assert engine.get_state() == before
-    assert list(engine._cache) == cache
+    assert (list(engine._cache), list(engine._nodes)) == cache
     # Bit-identical afterwards: the next step equals the undisturbed engine's.
     assert np.array_equal(engine.step(2e-5, 2100 * RPM, 140.0), undisturbed.step(2e-5, 2100 * RPM, 140.0))
     assert engine.get_state() == undisturbed.get_state()

@@ -18,6 +18,7 @@ and once per sun speed (:class:`SpeedDynamics`):
 
 from __future__ import annotations
 
+import copy
 
 import numpy as np
 import scipy.linalg
@@ -302,12 +303,73 @@ class SpeedDynamics:
             self.pad_weight[k, :used] = 1.0
             self.pad_out[k, :used] = self.half_out[k]
         self.trans, self.trans_offset = data.trans, data.trans_offset
+        self._segment_lengths = schedule.segment_lengths
+        self._cycle_maps = None
         if self.mesh_frequency > 0:
-            P, p = data.P, data.p
             self.durations = data.durations
-            self.from_cycle_start, self.from_cycle_start_offset = P[:S], p[:S]
-            self.from_cycle_start_t = np.ascontiguousarray(P[:S].transpose(0, 2, 1))
-            self.cycle_map, self.cycle_offset = P[S], p[S]
+            self._cycle_maps = self._arrange_cycle_maps(data.P, data.p)
+
+    def retimed(self, mesh_frequency: float) -> "SpeedDynamics":
+        """These modal data with the mesh turning at ``mesh_frequency`` (Hz) instead.
+
+        The structural part (eigenvalues, eigenvectors, transfers, outputs;
+        gyroscopic and centripetal terms at this object's speed) is shared,
+        and only the segment durations change; the mesh-cycle maps are
+        formed on first use.  :attr:`stability` stays the verdict at this
+        object's own speed.  Used to interpolate between speeds
+        (:mod:`.speed_interpolation`).
+        """
+        view = copy.copy(self)
+        view.mesh_frequency = float(mesh_frequency)
+        view._cycle_maps = None
+        if mesh_frequency > 0:
+            view.durations = self._segment_lengths / mesh_frequency
+        return view
+
+    def _arrange_cycle_maps(self, P: np.ndarray, p: np.ndarray) -> tuple:
+        S = P.shape[0] - 1
+        return P[:S], p[:S], np.ascontiguousarray(P[:S].transpose(0, 2, 1)), P[S], p[S]
+
+    def _maps(self) -> tuple:
+        if self._cycle_maps is None:
+            if not self.mesh_frequency > 0:
+                raise RuntimeError("no mesh cycle at zero mesh frequency")
+            S, m = self.trans.shape[0], self.trans.shape[1]
+            full = np.exp(self.lam * self.durations[:, None])
+            P = np.empty((S + 1, m, m), complex)
+            p = np.empty((S + 1, m), complex)
+            P[0], p[0] = np.eye(m), 0.0
+            for k in range(S):
+                step = self.trans[k] * full[k][None, :]
+                P[k + 1] = step @ P[k]
+                p[k + 1] = step @ p[k] + self.trans_offset[k]
+            self._cycle_maps = self._arrange_cycle_maps(P, p)
+        return self._cycle_maps
+
+    @property
+    def from_cycle_start(self) -> np.ndarray:
+        """Maps of modal state from the start of segment 0 to the start of each segment (S, m, m)."""
+        return self._maps()[0]
+
+    @property
+    def from_cycle_start_offset(self) -> np.ndarray:
+        """Offsets per unit torque of :attr:`from_cycle_start` (S, m)."""
+        return self._maps()[1]
+
+    @property
+    def from_cycle_start_t(self) -> np.ndarray:
+        """:attr:`from_cycle_start` transposed, contiguous, for stacked products (S, m, m)."""
+        return self._maps()[2]
+
+    @property
+    def cycle_map(self) -> np.ndarray:
+        """The mesh-cycle map in modal coordinates of segment 0 (m, m)."""
+        return self._maps()[3]
+
+    @property
+    def cycle_offset(self) -> np.ndarray:
+        """Offset per unit torque of :attr:`cycle_map` (m,)."""
+        return self._maps()[4]
 
     def periodic_start(self, torque: float) -> np.ndarray:
         """Modal state at the start of segment 0 on the periodic steady state."""

@@ -1,4 +1,4 @@
-"""Exact time integration of the Lin & Parker model with square-wave mesh stiffness.
+"""Exact time integration of one set of modal data with square-wave mesh stiffness.
 
 Between two stiffness switching instants the model is linear and time
 invariant, x' = A_k x + b_k*torque, so it is advanced exactly with the
@@ -10,36 +10,25 @@ the extremely stiff ring support (an overdamped pole near -1.5e9 1/s) is
 integrated exactly instead of ringing or forcing tiny steps.
 
 The mesh phase is integrated from the speed, which (like the torque) is held
-over each call to :meth:`Engine.advance`.  Modal data depend on the carrier
-speed only (gyroscopic and centripetal terms) and are cached per speed.
-
-The modal data (the reduced model without its free rigid-body rotation, and
-each segment's eigendecomposition per speed) are prepared by :mod:`.modal`;
-this module only moves the state and the clock on.  docs/model.md
-("Exact integration", "Rigid-body rotation") explains both.
+over each call.  A :class:`ModalTrack` takes its modal data (prepared by
+:mod:`.modal`) from a function of the speed; :class:`~.engine.Engine` decides
+which data that is (exact at each speed, or interpolation nodes).
+docs/model.md ("Exact integration", "Rigid-body rotation") explains both.
 """
 
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import GearSet
 from ..config.checks import require_finite, require_input_speed, require_positive
 from ..errors import InputError
-from .channels import output_names
-from .mesh_schedule import MeshSchedule
-from .modal import ReducedModel, SpeedDynamics
-from .stability import UnstableOperatingPoint
-from .model import StructuralModel
+from .modal import SpeedDynamics
 
-__all__ = ["Engine", "Samples", "START_STATES", "output_names"]
+__all__ = ["ModalTrack", "Samples"]
 
-START_STATES = ("periodic", "static", "rest")
-_CACHE_SIZE = 16
 _STEP_CACHE_SIZE = 256
 _MAX_CYCLES_PER_CALL = 1024  # one advance() handles at most this many mesh cycles at once
 
@@ -55,7 +44,7 @@ class Samples:
     carrier_angle : ndarray (K,)
         Carrier angle in the fixed frame, unwrapped (rad).
     values : ndarray (K, 2 + 3N)
-        Channels named by :func:`output_names`: ring acceleration x, y in the
+        Channels named by :func:`~.channels.output_names`: ring acceleration x, y in the
         carrier frame (m/s^2), sun and ring mesh forces of each planet (N),
         v_i = dynamic part of planet i's ring-mesh force / ring mass (m/s^2).
     """
@@ -65,111 +54,62 @@ class Samples:
     values: np.ndarray
 
 
-class Engine:
-    """Stateful exact integrator of one gear set, advanced one call at a time.
+class ModalTrack:
+    """Exact integration of one set of modal data, advanced one call at a time.
+
+    The stepping core of :class:`~planetfmu.dynamics.engine.Engine`: it holds
+    the modal state, the mesh phase and the clock, and takes its modal data
+    from ``dynamics`` (a function of the sun speed).  With the exact modal data
+    at each speed it is the exact integrator; with the data of an
+    interpolation node retimed to the actual mesh frequency it is one of the
+    two tracks the engine blends between speeds
+    (:mod:`.speed_interpolation`).
 
     Parameters
     ----------
-    gearset : GearSet
-        The gear set; its operating point gives the initial speed and torque.
-    start : {"periodic", "static", "rest"}
-        Initial state: the periodic steady state at the initial speed and
-        torque (default; static equilibrium of the current stiffness at zero
-        speed), the static equilibrium at mean mesh stiffness, or all zero.
-    input_speed : float, optional
-        Initial sun speed (rad/s), default the gear set's operating point.
-    input_torque : float, optional
-        Initial sun torque (N*m), default the gear set's operating point.
-    mesh_phase : float
-        Initial mesh phase phi (mesh cycles); the carrier angle is 2*pi*phi/Zr.
-
-    Raises
-    ------
-    ConfigError
-        If the gear set can move freely in a way the model does not support
-        (a body on no bearing, or a free rotation the input torque drives).
-    InputError
-        If ``start`` or an initial input is invalid, or the free vibration
-        does not decay at the initial speed (parametric resonance, no
-        damping, centripetal softening; :mod:`.stability`).
+    parts : object
+        Holds ``gearset``, ``model``, ``schedule`` and ``reduced`` (the engine).
+    dynamics : callable
+        ``dynamics(input_speed) -> SpeedDynamics``.
+    input_speed, input_torque : float
+        Held inputs (rad/s, N*m), already checked.
+    phase_sum, time_sum : tuple of float
+        Compensated sums (value, error) of the mesh phase (cycles) and time (s).
 
     Notes
     -----
-    Every speed the engine uses is checked when its modal data are built
-    (:meth:`dynamics`): the largest Floquet multiplier of one mesh cycle must
-    be below 1 - 1e-12 (docs/stability.md).  A refused call (``advance``,
-    ``step``, ``step_means``, ``set_state``) changes nothing: not the state,
-    the clock, the held inputs or the cache of modal data.
+    The modal state starts at zero; :meth:`set_physical_state` or
+    :meth:`start_periodic` sets it.
     """
 
-    def __init__(
-        self,
-        gearset: GearSet,
-        *,
-        start: str = "periodic",
-        input_speed: float | None = None,
-        input_torque: float | None = None,
-        mesh_phase: float = 0.0,
-    ):
-        if start not in START_STATES:
-            raise InputError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
-        self.gearset = gearset
-        self.model = StructuralModel.from_gearset(gearset)
-        self.schedule = MeshSchedule.from_gearset(gearset)
-        self.reduced = ReducedModel(gearset, self.model)
+    def __init__(self, parts, dynamics, input_speed: float, input_torque: float, phase_sum, time_sum):
+        self._attach(parts, dynamics)
+        self._time_sum = tuple(time_sum)
+        self._phase_sum = tuple(phase_sum)
+        self._set_dynamics(float(input_speed), float(input_torque))
+        self._locate_segment()
+        self._z = np.zeros(self.state_size, complex)
+
+    @classmethod
+    def from_state(cls, parts, dynamics, state: dict) -> "ModalTrack":
+        """A track restored from :meth:`get_state` (raises InputError if it does not fit)."""
+        track = cls.__new__(cls)
+        track._attach(parts, dynamics)
+        track.set_state(state)
+        return track
+
+    def _attach(self, parts, dynamics) -> None:
+        self.gearset = parts.gearset
+        self.model = parts.model
+        self.schedule = parts.schedule
+        self.reduced = parts.reduced
         self.state_size = self.reduced.state_size
         self.output_count = self.reduced.output_count
-        self.output_names = self.reduced.output_names
-        self.rigid_modes = self.reduced.rigid_modes
-        self._cache: OrderedDict[float, SpeedDynamics] = OrderedDict()
-        self._refused: dict[float, UnstableOperatingPoint] = {}  # recent speeds the stability check refused
-        speed = gearset.operation.input_speed if input_speed is None else input_speed
-        torque = gearset.operation.input_torque if input_torque is None else input_torque
-        _check_inputs(speed, torque)
-        _check_finite("mesh_phase", mesh_phase)
-        # Phase and time are sums of many small steps: compensated summation keeps
-        # a step-by-step run on the same switching instants as one long call.
-        self._time_sum = (0.0, 0.0)
-        self._phase_sum = (float(mesh_phase), 0.0)
-        self._set_dynamics(float(speed), float(torque))
-        self._locate_segment()
-        if start == "periodic":
-            self._z = self._periodic_state(self.phase)
-        elif start == "static":
-            nr = self.state_size // 2
-            x = np.zeros(self.state_size)
-            x[:nr] = np.linalg.solve(self.reduced.reduce_matrix(self.model.mean_stiffness), self.reduced._load) * self._torque
-            self.set_physical_state(x)
-        else:
-            self.set_physical_state(np.zeros(self.state_size))
+        self.dynamics = dynamics
 
-    def dynamics(self, input_speed: float) -> SpeedDynamics:
-        """Modal data at sun speed ``input_speed`` (rad/s), cached.
-
-        Raises
-        ------
-        InputError
-            If the free vibration does not decay at this speed; the cache of
-            modal data is then left as it was.
-        """
-        dyn = self._cache.get(input_speed)
-        if dyn is None:
-            refused = self._refused.get(input_speed)
-            if refused is not None:  # a master retrying an unstable speed: no 17 ms decomposition each time
-                raise UnstableOperatingPoint(refused.stability, refused.gearset)  # a fresh one: no growing traceback
-            try:
-                dyn = SpeedDynamics(self.reduced, self.schedule, input_speed)
-            except UnstableOperatingPoint as error:
-                self._refused[input_speed] = error
-                if len(self._refused) > _CACHE_SIZE:
-                    self._refused.pop(next(iter(self._refused)))
-                raise
-            self._cache[input_speed] = dyn
-            if len(self._cache) > _CACHE_SIZE:
-                self._cache.popitem(last=False)
-        else:
-            self._cache.move_to_end(input_speed)
-        return dyn
+    def start_periodic(self) -> None:
+        """Put the state on the periodic steady state at the held inputs."""
+        self._z = self._periodic_state(self.phase)
 
     def _set_dynamics(self, speed: float, torque: float) -> None:
         self._dyn = self.dynamics(speed)

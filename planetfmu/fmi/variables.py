@@ -283,6 +283,17 @@ def gearbox_variables(gearset: GearSet, frame_size: int = 1) -> list[VariableSpe
             f"acquire outputs like a DAQ (anti-aliased, delayed by {delay_name}) instead of point values",
         )
     )
+    specs.append(
+        VariableSpec(
+            "exact_speed",
+            "Boolean",
+            "parameter",
+            "fixed",
+            False,
+            "decompose the model at every distinct input_speed (slow when it changes every step) instead of "
+            "interpolating between speed nodes while it changes (docs/time.md)",
+        )
+    )
     if K == 1:
         specs.append(
             _integer(

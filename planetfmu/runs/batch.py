@@ -146,6 +146,7 @@ def iter_simulation(
     start: str = "periodic",
     chunk_samples: int = _CHUNK_SAMPLES,
     progress: bool = False,
+    exact_speed: bool = False,
 ) -> Iterator[Record]:
     """Run the gear set and yield its record in chunks of ``chunk_samples``.
 
@@ -171,6 +172,10 @@ def iter_simulation(
         Samples per yielded chunk.
     progress : bool
         Show a progress bar (tqdm) if the run takes more than two seconds.
+    exact_speed : bool
+        Decompose the model at every distinct input speed instead of
+        interpolating while the speed changes (default False; see
+        :class:`~planetfmu.dynamics.engine.Engine` and docs/time.md).
 
     Raises
     ------
@@ -183,7 +188,7 @@ def iter_simulation(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
     )
-    runner = _Run(gearset, inputs, sample_rate, antialias, start, total)
+    runner = _Run(gearset, inputs, sample_rate, antialias, start, total, exact_speed)
     with sample_progress(total, "simulate", progress) as bar:
         for first in range(0, total, chunk_samples):
             count = min(chunk_samples, total - first)
@@ -204,7 +209,10 @@ def _record(gearset, coupling, first, count, sample_rate, angles, values, speed,
 class _Run:
     """Drives one engine through output steps, with or without acquisition."""
 
-    def __init__(self, gearset: GearSet, inputs: InputSchedule, sample_rate: float, antialias: bool, start: str, total: int):
+    def __init__(
+        self, gearset: GearSet, inputs: InputSchedule, sample_rate: float, antialias: bool, start: str, total: int,
+        exact_speed: bool = False,
+    ):
         self.gearset = gearset
         self.total = total
         self.inputs = inputs
@@ -216,7 +224,8 @@ class _Run:
         self.pre = self.filter.delay_samples if self.filter else 0
         f_mesh = kinematics(gearset, speed0).mesh_frequency_hz
         self.engine = Engine(
-            gearset, start=start, input_speed=speed0, input_torque=torque0, mesh_phase=-f_mesh * self.pre / sample_rate
+            gearset, start=start, input_speed=speed0, input_torque=torque0, mesh_phase=-f_mesh * self.pre / sample_rate,
+            exact_speed=exact_speed,
         )
         self.next_step = -self.pre  # first output step not yet integrated
         self.decimator = Decimator(self.filter, self.engine.output_count) if self.filter else None

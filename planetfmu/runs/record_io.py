@@ -103,6 +103,7 @@ def record_metadata(
     input_file: str | None = None,
     frame_size: int = 1,
     communication_step: float | None = None,
+    exact_speed: bool = False,
 ) -> dict[str, Any]:
     """The run's description stored in an ``.npz`` record (JSON-serialisable).
 
@@ -129,6 +130,9 @@ def record_metadata(
         library and ordinary FMUs).
     communication_step : float, optional
         The co-simulation step (s) for frames; None otherwise.
+    exact_speed : bool
+        The run decomposed the model at every distinct speed instead of
+        interpolating while the speed changed.
 
     The writer adds ``samples`` (K), ``duration_s`` (K / fs, s), ``columns``
     and ``units``.
@@ -150,6 +154,7 @@ def record_metadata(
         "input_file": input_file,
         "frame_size": int(frame_size),
         "communication_step_s": None if communication_step is None else float(communication_step),
+        "exact_speed": bool(exact_speed),
     }
 
 

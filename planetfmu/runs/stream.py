@@ -115,6 +115,10 @@ class GearboxStream:
         Samples per step K (-), an integer >= 1.  K = 1 (default): :meth:`step`
         returns :class:`StreamOutputs` at the step's end; K > 1: a
         :class:`StreamFrame` of K samples at the sample rate K/h.
+    exact_speed : bool
+        Decompose the model at every distinct input speed instead of
+        interpolating while the speed changes (default False; see
+        :class:`~planetfmu.dynamics.engine.Engine`).
 
     Raises
     ------
@@ -135,13 +139,16 @@ class GearboxStream:
         start: str = "periodic",
         start_time: float = 0.0,
         frame_size: int = 1,
+        exact_speed: bool = False,
     ):
         self._time = require_finite("start_time", start_time)
         self.frame_size = _check_frame_size(frame_size)
         self.gearset = gearset
         self.antialias = bool(antialias)
         self._start = start
-        self.engine = Engine(gearset, start=start, input_speed=input_speed, input_torque=input_torque)
+        self.engine = Engine(
+            gearset, start=start, input_speed=input_speed, input_torque=input_torque, exact_speed=exact_speed
+        )
         self._step_size: float | None = None  # fixed by the first step with antialias
         self._intervals = 0
         self._fir: Decimator | None = None
@@ -184,6 +191,21 @@ class GearboxStream:
             state["frame_size"] = self.frame_size
             state["angles"] = self._angles.tolist()
         return state
+
+    @staticmethod
+    def saved_inputs(state: dict) -> tuple[float, float]:
+        """Input speed (rad/s) and torque (N*m) held in a state from :meth:`get_state`.
+
+        Raises
+        ------
+        InputError
+            If ``state`` is not a stream state.
+        """
+        try:
+            engine_state = state["engine"]
+        except (KeyError, TypeError) as error:
+            raise InputError(f"not a stream state: {error!r}") from None
+        return Engine.saved_inputs(engine_state)
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state` of a stream of the same gear set and antialias setting.
@@ -344,6 +366,7 @@ class GearboxStream:
             input_speed=input_speed,
             input_torque=input_torque,
             mesh_phase=self.engine.phase - f_mesh * 2 * design.delay_samples * sample,
+            exact_speed=self.engine.exact_speed,
         )
         return design, engine, Decimator(design, engine.output_count)
 

@@ -1,0 +1,589 @@
+"""The engine: exact integration of the Lin & Parker model at held or changing speed.
+
+An :class:`Engine` advances one gear set call by call.  Its stepping core
+is :class:`~.track.ModalTrack` (exact integration between and across the
+stiffness switching instants); the engine decides which modal data the
+track uses:
+
+* the exact decomposition at the held speed (after a speed has been held
+  for :data:`~.speed_interpolation.HOLD`, from the start, and at every speed
+  with ``exact_speed=True``);
+* while the speed changes, two tracks on the interpolation nodes around
+  the speed, blended (:mod:`.speed_interpolation`): a speed that changes
+  every step then costs two tracks, not one decomposition per step.
+
+docs/model.md ("Exact integration") and docs/time.md ("Changing speed")
+explain both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+import numpy as np
+
+from ..config import GearSet
+from ..config.checks import require_finite, require_input_speed, require_positive
+from ..errors import InputError
+from .channels import output_names
+from .kinematics import carrier_speed as carrier_speed_of
+from .kinematics import mesh_frequency as mesh_frequency_of
+from .mesh_schedule import MeshSchedule
+from .modal import ReducedModel, SpeedDynamics
+from .model import StructuralModel
+from .speed_interpolation import BLOCK, BLOCK_TOLERANCE, HOLD, NODE_SPACING, bracket
+from .stability import UnstableOperatingPoint
+from .track import ModalTrack, Samples, _check_times
+
+__all__ = ["Engine", "Samples", "START_STATES", "output_names"]
+
+START_STATES = ("periodic", "static", "rest")
+_CACHE_SIZE = 16
+
+
+class Engine:
+    """Stateful exact integrator of one gear set, advanced one call at a time.
+
+    Parameters
+    ----------
+    gearset : GearSet
+        The gear set; its operating point gives the initial speed and torque.
+    start : {"periodic", "static", "rest"}
+        Initial state: the periodic steady state at the initial speed and
+        torque (default; static equilibrium of the current stiffness at zero
+        speed), the static equilibrium at mean mesh stiffness, or all zero.
+    input_speed : float, optional
+        Initial sun speed (rad/s), default the gear set's operating point.
+    input_torque : float, optional
+        Initial sun torque (N*m), default the gear set's operating point.
+    mesh_phase : float
+        Initial mesh phase phi (mesh cycles); the carrier angle is 2*pi*phi/Zr.
+    exact_speed : bool
+        Decompose the model at every distinct speed (slow when the speed
+        changes every step) instead of interpolating between nodes while the
+        speed changes (default False; :mod:`.speed_interpolation`).
+
+    Raises
+    ------
+    ConfigError
+        If the gear set can move freely in a way the model does not support
+        (a body on no bearing, or a free rotation the input torque drives).
+    InputError
+        If ``start`` or an initial input is invalid, or the free vibration
+        does not decay at the initial speed (parametric resonance, no
+        damping, centripetal softening; :mod:`.stability`).
+
+    Notes
+    -----
+    Every speed whose modal data the engine builds is checked: the largest
+    Floquet multiplier of one mesh cycle must be below 1 - 1e-12
+    (docs/stability.md); while interpolating, those are the nodes' speeds.
+    A refused call (``advance``, ``step``, ``step_means``, ``set_state``)
+    changes nothing: not the state, the clock, the held inputs or the cache
+    of modal data.
+    """
+
+    def __init__(
+        self,
+        gearset: GearSet,
+        *,
+        start: str = "periodic",
+        input_speed: float | None = None,
+        input_torque: float | None = None,
+        mesh_phase: float = 0.0,
+        exact_speed: bool = False,
+    ):
+        if start not in START_STATES:
+            raise InputError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
+        if not isinstance(exact_speed, (bool, np.bool_)):
+            raise InputError(f"exact_speed must be True or False, got {exact_speed!r}")
+        self.gearset = gearset
+        self.model = StructuralModel.from_gearset(gearset)
+        self.schedule = MeshSchedule.from_gearset(gearset)
+        self.reduced = ReducedModel(gearset, self.model)
+        self.state_size = self.reduced.state_size
+        self.output_count = self.reduced.output_count
+        self.output_names = self.reduced.output_names
+        self.rigid_modes = self.reduced.rigid_modes
+        self.exact_speed = bool(exact_speed)
+        self._carrier_ratio = carrier_speed_of(gearset, 1.0)
+        self._cache: OrderedDict[float, SpeedDynamics] = OrderedDict()
+        self._refused: dict[float, UnstableOperatingPoint] = {}  # recent speeds the stability check refused
+        self._nodes: OrderedDict[int, SpeedDynamics] = OrderedDict()
+        speed = gearset.operation.input_speed if input_speed is None else input_speed
+        torque = gearset.operation.input_torque if input_torque is None else input_torque
+        _check_inputs(speed, torque)
+        require_finite("mesh_phase", mesh_phase)
+        # Phase and time are sums of many small steps: compensated summation keeps
+        # a step-by-step run on the same switching instants as one long call.
+        track = ModalTrack(self, self.dynamics, float(speed), float(torque), (float(mesh_phase), 0.0), (0.0, 0.0))
+        self._use_exact(track)
+        if start == "periodic":
+            track.start_periodic()
+        elif start == "static":
+            nr = self.state_size // 2
+            x = np.zeros(self.state_size)
+            x[:nr] = np.linalg.solve(self.reduced.reduce_matrix(self.model.mean_stiffness), self.reduced._load) * float(torque)
+            track.set_physical_state(x)
+
+    # ----- modal data -------------------------------------------------------------
+    def dynamics(self, input_speed: float) -> SpeedDynamics:
+        """Exact modal data at sun speed ``input_speed`` (rad/s), cached.
+
+        Raises
+        ------
+        InputError
+            If the free vibration does not decay at this speed; the cache of
+            modal data is then left as it was.
+        """
+        return self._cached(self._cache, input_speed, input_speed)
+
+    def _node_data(self, indices) -> list[SpeedDynamics]:
+        """Modal data of interpolation nodes ``indices`` (carrier speed index*NODE_SPACING), cached.
+
+        All are built before any enters the cache, so a refused node leaves the cache as it was.
+        """
+        speeds = {index: index * NODE_SPACING / self._carrier_ratio for index in indices if index not in self._nodes}
+        for speed in speeds.values():
+            refused = self._refused.get(speed)
+            if refused is not None:  # before building any: a retried refusal costs no decomposition
+                raise UnstableOperatingPoint(refused.stability, refused.gearset)
+        built = {}
+        for index in indices:
+            if index not in self._nodes:
+                built[index] = self._build(speeds[index])
+        data = []
+        for index in indices:
+            if index in built:
+                self._nodes[index] = built[index]
+                if len(self._nodes) > _CACHE_SIZE:
+                    self._nodes.popitem(last=False)
+            else:
+                self._nodes.move_to_end(index)
+            data.append(self._nodes[index])
+        return data
+
+    def _cached(self, cache: OrderedDict, key, input_speed: float) -> SpeedDynamics:
+        dyn = cache.get(key)
+        if dyn is not None:
+            cache.move_to_end(key)
+            return dyn
+        dyn = self._build(input_speed)
+        cache[key] = dyn
+        if len(cache) > _CACHE_SIZE:
+            cache.popitem(last=False)
+        return dyn
+
+    def _build(self, input_speed: float) -> SpeedDynamics:
+        refused = self._refused.get(input_speed)
+        if refused is not None:  # a master retrying an unstable speed: no 17 ms decomposition each time
+            raise UnstableOperatingPoint(refused.stability, refused.gearset)  # a fresh one: no growing traceback
+        try:
+            dyn = SpeedDynamics(self.reduced, self.schedule, input_speed)
+        except UnstableOperatingPoint as error:
+            self._refused[input_speed] = error
+            if len(self._refused) > _CACHE_SIZE:
+                self._refused.pop(next(iter(self._refused)))
+            raise
+        return dyn
+
+    # ----- modes: one exact track, or two interpolating ones ------------------------
+    def _use_exact(self, track: ModalTrack) -> None:
+        self._tracks = [track]
+        self._weights = np.ones(1)
+        self._nodes_used: tuple[int, ...] = ()
+        self._block_left = math.inf
+        self._held = math.inf
+
+    def _interpolating_tracks(self, speed: float, torque: float):
+        """Tracks and weights on the nodes around ``speed``, not yet seeded (may raise)."""
+        j, w = bracket(speed * self._carrier_ratio)
+        f = mesh_frequency_of(self.gearset, speed * self._carrier_ratio)
+        nodes = (j,) if w == 0 else (j, j + 1)
+        data = [d.retimed(f) for d in self._node_data(nodes)]  # refuses before anything changes
+        lead = self._tracks[0]
+        tracks = [ModalTrack(self, (lambda s, d=d: d), speed, torque, lead._phase_sum, lead._time_sum) for d in data]
+        for track in tracks:
+            track._segment, track._cycle = lead._segment, lead._cycle
+        weights = np.array([1.0]) if w == 0 else np.array([1.0 - w, w])
+        return tracks, weights, nodes
+
+    def _hold_inputs(self, speed, torque) -> None:
+        """Check and apply new inputs (rad/s, N*m) at the current instant; refusals change nothing."""
+        if speed == self.input_speed and torque == self.input_torque:
+            return
+        _check_inputs(speed, torque)
+        speed, torque = float(speed), float(torque)
+        if speed == self.input_speed:
+            for track in self._tracks:
+                track._change_inputs(speed, torque)
+            return
+        if self.exact_speed:
+            self._tracks[0]._change_inputs(speed, torque)  # decomposes at the new speed, or refuses
+            return
+        try:
+            tracks, weights, nodes = self._interpolating_tracks(speed, torque)
+        except UnstableOperatingPoint:
+            # A node is unstable: judge the speed itself, and integrate it exactly if it is stable.
+            self.dynamics(speed)  # refuses, naming this speed, if it is unstable too
+            x = self.physical_state()
+            track = self._tracks[0]
+            track.dynamics = self.dynamics
+            track._set_dynamics(speed, torque)
+            track.set_physical_state(x)
+            self._use_exact(track)
+            return
+        x = self.physical_state()
+        for track in tracks:
+            track.set_physical_state(x)
+        self._tracks, self._weights, self._nodes_used = tracks, weights, nodes
+        self._block_left, self._held = BLOCK, 0.0
+
+    def _end_block(self) -> None:
+        """Restart the interpolating tracks from their blend, or go exact after HOLD."""
+        x = self.physical_state()
+        self._held += BLOCK
+        if self._held >= HOLD * (1 - BLOCK_TOLERANCE):
+            lead = self._tracks[0]
+            lead.dynamics = self.dynamics
+            lead._dyn = self.dynamics(lead._speed)  # built by _prepare_hold: cannot refuse now
+            lead.set_physical_state(x)
+            self._use_exact(lead)
+            return
+        for track in self._tracks:
+            track.set_physical_state(x)
+        self._block_left = BLOCK
+
+    def _pieces(self, duration: float) -> list[tuple[float, float, bool]]:
+        """Split ``duration`` (s) at the block ends: (start, length, a block ends after it).
+
+        Blocks after the first are BLOCK long; a split after the engine has
+        gone exact mid-call is harmless (exact integration in two parts).
+        """
+        if self._block_left == math.inf:
+            return [(0.0, duration, False)]
+        pieces, start, block = [], 0.0, self._block_left
+        while duration - start > block * (1 + BLOCK_TOLERANCE):
+            pieces.append((start, block, True))
+            start += block
+            block = BLOCK
+        left = duration - start
+        pieces.append((start, left, abs(left - block) <= BLOCK * BLOCK_TOLERANCE))
+        return pieces
+
+    def _prepare_hold(self, speed, duration: float) -> None:
+        """Build (or refuse) the exact data at ``speed`` that a call of ``duration`` (s) will switch to.
+
+        Called before the call changes anything, so that a refusal leaves the
+        engine as it was.
+        """
+        if self.exact_speed:
+            return
+        if speed != self.input_speed:
+            _check_inputs(speed, 0.0)
+            held, left = 0.0, BLOCK
+        elif self._nodes_used:
+            held, left = self._held, self._block_left
+        else:
+            return
+        if held + left + duration >= HOLD * (1 - BLOCK_TOLERANCE):
+            self.dynamics(float(speed))
+
+    def _after_piece(self, length: float, ends: bool) -> None:
+        if self._block_left == math.inf:
+            return
+        self._block_left -= length
+        if ends:
+            self._end_block()
+
+    def _blend(self, parts: list) -> np.ndarray:
+        if len(parts) == 1:
+            return parts[0]
+        return self._weights[0] * parts[0] + self._weights[1] * parts[1]
+
+    # ----- state ------------------------------------------------------------------
+    @property
+    def interpolating(self) -> bool:
+        """True while the engine blends two interpolation nodes (the speed changed recently)."""
+        return bool(self._nodes_used)
+
+    @property
+    def input_speed(self) -> float:
+        """Sun speed held over the last call (rad/s)."""
+        return self._tracks[0]._speed
+
+    @property
+    def input_torque(self) -> float:
+        """Sun torque held over the last call (N*m)."""
+        return self._tracks[0]._torque
+
+    @property
+    def phase(self) -> float:
+        """Mesh phase phi (mesh cycles)."""
+        return self._tracks[0].phase
+
+    @property
+    def time(self) -> float:
+        """Time since the engine was created (s)."""
+        return self._tracks[0].time
+
+    @property
+    def carrier_angle(self) -> float:
+        """Carrier angle in the fixed frame, unwrapped (rad)."""
+        return self._tracks[0].carrier_angle
+
+    @property
+    def basis(self) -> np.ndarray:
+        """Map P from reduced coordinates r to all coordinates q = P r (-)."""
+        return self.reduced.basis
+
+    def physical_state(self) -> np.ndarray:
+        """State [r, r'] in reduced coordinates (m, m/s), real."""
+        return self._blend([track.physical_state() for track in self._tracks])
+
+    def set_physical_state(self, x: np.ndarray) -> None:
+        """Replace the state [r, r'] (m, m/s) at the current phase and inputs."""
+        for track in self._tracks:
+            track.set_physical_state(x)
+
+    def displacements(self) -> np.ndarray:
+        """Generalized displacements q of all 3*(N+3) coordinates (m)."""
+        return self.reduced.basis @ self.physical_state()[: self.state_size // 2]
+
+    def outputs(self) -> np.ndarray:
+        """Outputs at the current instant, in the order of :func:`output_names`."""
+        return self._blend([track.outputs() for track in self._tracks])
+
+    def get_state(self) -> dict:
+        """The whole integration state as plain JSON-ready values (for FMU state).
+
+        :meth:`set_state` restores it bit for bit: modal data are recomputed
+        deterministically from the speeds.
+        """
+        return {
+            "tracks": [track.get_state() for track in self._tracks],
+            "nodes": list(self._nodes_used),
+            "weights": self._weights.tolist(),
+            "block_left": None if self._block_left == math.inf else self._block_left,
+            "held": None if self._held == math.inf else self._held,
+        }
+
+    @staticmethod
+    def saved_inputs(state: dict) -> tuple[float, float]:
+        """Sun speed (rad/s) and torque (N*m) held in a state from :meth:`get_state`.
+
+        Raises
+        ------
+        InputError
+            If ``state`` is not an engine state.
+        """
+        try:
+            lead = state["tracks"][0]
+            return float(lead["input_speed"]), float(lead["input_torque"])
+        except (KeyError, TypeError, ValueError, IndexError) as error:
+            raise InputError(f"not an engine state: {error!r}") from None
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` of an engine of the same gear set.
+
+        Raises
+        ------
+        InputError
+            If the state does not fit this engine, or its speed is refused.
+        """
+        try:
+            track_states = list(state["tracks"])
+            nodes = tuple(int(n) for n in state["nodes"])
+            weights = np.array(state["weights"], dtype=float)
+            block_left = math.inf if state["block_left"] is None else float(state["block_left"])
+            held = math.inf if state["held"] is None else float(state["held"])
+        except (KeyError, TypeError, ValueError) as error:
+            raise InputError(f"not an engine state: {error}") from None
+        if len(track_states) not in (1, 2) or weights.shape != (len(track_states),) or len(nodes) not in (0, len(track_states)):
+            raise InputError("not an engine state: its tracks, nodes and weights do not fit together")
+        tracks = []
+        for index, track_state in enumerate(track_states):
+            if nodes:
+                try:
+                    speed = float(track_state["input_speed"])
+                except (KeyError, TypeError, ValueError) as error:
+                    raise InputError(f"not an engine state: {error}") from None
+                _check_inputs(speed, 0.0)
+                data = self._node_data([nodes[index]])[0].retimed(mesh_frequency_of(self.gearset, speed * self._carrier_ratio))
+                provider = lambda s, d=data: d  # noqa: E731
+            else:
+                provider = self.dynamics
+            track = ModalTrack.from_state(self, provider, track_state)
+            tracks.append(track)
+        self._tracks, self._weights, self._nodes_used = tracks, weights, nodes
+        self._block_left, self._held = block_left, held
+
+    # ----- stepping ---------------------------------------------------------------
+    def advance(
+        self,
+        duration: float,
+        input_speed: float | None = None,
+        input_torque: float | None = None,
+        *,
+        sample_times=None,
+        mean_edges=None,
+    ) -> Samples | None:
+        """Advance by ``duration`` (s) with the inputs held, and sample the outputs.
+
+        Parameters
+        ----------
+        duration : float
+            Step (s), >= 0.
+        input_speed : float, optional
+            Sun speed over the step (rad/s), >= 0; default: unchanged.
+        input_torque : float, optional
+            Sun torque over the step (N*m); default: unchanged.
+        sample_times : array_like, optional
+            Instants, relative to the start of the step, in [0, duration] and
+            non-decreasing, at which to return point values (s).
+        mean_edges : array_like, optional
+            Alternatively, increasing interval edges in [0, duration] (s):
+            returns the exact mean of each output over each interval.
+
+        Returns
+        -------
+        Samples or None
+            None when neither ``sample_times`` nor ``mean_edges`` is given.
+
+        Raises
+        ------
+        InputError
+            For a negative or non-finite step, invalid inputs or sample times,
+            or a speed at which the free vibration does not decay.  Every
+            argument is checked before anything changes.
+        """
+        require_finite("duration", duration)
+        if duration < 0:
+            raise InputError(f"duration must be >= 0 s, got {duration!r}")
+        speed = self.input_speed if input_speed is None else input_speed
+        torque = self.input_torque if input_torque is None else input_torque
+        _check_inputs(speed, torque)  # on the values as given: True or "228.7" are no speeds
+        if sample_times is not None and mean_edges is not None:
+            raise InputError("give either sample_times or mean_edges, not both")
+        if sample_times is not None:
+            sample_times = _check_times("sample_times", sample_times, duration, strict=False)
+        if mean_edges is not None:
+            mean_edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+        self._prepare_hold(speed, duration)
+        self._hold_inputs(speed, torque)
+        if len(self._tracks) == 1 and self._block_left == math.inf:
+            return self._tracks[0].advance(duration, sample_times=sample_times, mean_edges=mean_edges)
+        if mean_edges is not None:
+            return self._advance_means(duration, mean_edges)
+        parts = []
+        for start, length, ends in self._pieces(duration):
+            if sample_times is None:
+                for track in self._tracks:
+                    track.advance(length)
+            else:
+                # A sample at a block end (to round-off) takes the blend before the
+                # restart, as step() returns.
+                slack = BLOCK * BLOCK_TOLERANCE
+                lower = sample_times >= start if start == 0 else sample_times > start + slack
+                inside = sample_times[lower & (sample_times <= start + length + slack)] - start
+                if inside.size:
+                    inside = np.minimum(inside, length)
+                    samples = [track.advance(length, sample_times=inside) for track in self._tracks]
+                    parts.append(Samples(samples[0].times, samples[0].carrier_angle, self._blend([s.values for s in samples])))
+                else:
+                    for track in self._tracks:
+                        track.advance(length)
+            self._after_piece(length, ends)
+        if sample_times is None:
+            return None
+        return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
+
+    def _advance_means(self, duration: float, edges: np.ndarray) -> Samples:
+        """Means over ``edges`` across block ends: the means of the pieces, weighted by their widths."""
+        pieces = self._pieces(duration)
+        cuts = np.array([start for start, _, _ in pieces[1:]])
+        fine = np.union1d(edges, cuts[(cuts > edges[0]) & (cuts < edges[-1])])
+        values = np.empty((fine.size - 1, self.output_count))
+        for start, length, ends in pieces:
+            inside = fine[(fine >= start) & (fine <= start + length)]
+            if inside.size >= 2:
+                local = np.minimum(inside - start, length)
+                if local[0] > 0:
+                    for track in self._tracks:
+                        track.advance(local[0])
+                parts = [track.advance(local[-1] - local[0], mean_edges=local - local[0]) for track in self._tracks]
+                first = int(np.searchsorted(fine, inside[0]))
+                values[first : first + inside.size - 1] = self._blend([p.values for p in parts])
+                rest = length - local[-1]
+            else:
+                rest = length
+            if rest > 0:
+                for track in self._tracks:
+                    track.advance(rest)
+            self._after_piece(length, ends)
+        widths = np.diff(fine)
+        index = np.searchsorted(fine, edges[:-1])
+        means = np.add.reduceat(values * widths[:, None], index, axis=0) / np.diff(edges)[:, None]
+        centres = (edges[1:] + edges[:-1]) / 2
+        t0 = self.time - duration
+        angles = self.carrier_angle - 2 * math.pi * mesh_frequency_of(self.gearset, self.input_speed * self._carrier_ratio) * (duration - centres) / self.gearset.geometry.ring_teeth
+        return Samples(t0 + centres, angles, means)
+
+    def step(self, duration: float, input_speed: float, input_torque: float) -> np.ndarray:
+        """Advance by ``duration`` (s) and return the outputs at its end.
+
+        The fast path for co-simulation, one communication step per call: the
+        same result as ``advance(duration, ..., sample_times=[duration])``,
+        in the order of :func:`output_names`.
+
+        Raises
+        ------
+        InputError
+            For a negative or non-finite step or invalid inputs, or a speed at
+            which the free vibration does not decay; nothing changes then.
+        """
+        require_finite("duration", duration)
+        if duration < 0:
+            raise InputError(f"duration must be >= 0 s, got {duration!r}")
+        self._prepare_hold(input_speed, duration)
+        self._hold_inputs(input_speed, input_torque)
+        if len(self._tracks) == 1 and self._block_left == math.inf:
+            return self._tracks[0].step(duration, self.input_speed, self.input_torque)
+        for start, length, ends in self._pieces(duration):
+            values = self._blend([track.step(length, track._speed, track._torque) for track in self._tracks])
+            self._after_piece(length, ends)
+        return values
+
+    def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
+        """Advance by ``duration`` (s); return the exact output means over its ``intervals`` equal parts.
+
+        The fast path of ``advance(duration, ..., mean_edges=...)`` for
+        acquisition one communication step at a time; rows are intervals,
+        columns as :func:`output_names`.
+
+        Raises
+        ------
+        InputError
+            For a bad interval count or step, invalid inputs, or a speed at
+            which the free vibration does not decay; nothing changes then.
+        """
+        if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
+            raise InputError(f"intervals must be an integer >= 1, got {intervals!r}")
+        require_positive("duration", duration, "s")
+        self._prepare_hold(input_speed, duration)
+        self._hold_inputs(input_speed, input_torque)
+        if len(self._tracks) == 1 and self._block_left == math.inf:
+            return self._tracks[0].step_means(duration, self.input_speed, self.input_torque, intervals)
+        if duration <= self._block_left * (1 + BLOCK_TOLERANCE):
+            ends = abs(duration - self._block_left) <= BLOCK * BLOCK_TOLERANCE
+            means = self._blend([t.step_means(duration, t._speed, t._torque, intervals) for t in self._tracks])
+            self._after_piece(duration, ends)
+            return means
+        edges = np.arange(intervals + 1) * (duration / intervals)
+        return self._advance_means(duration, edges).values
+
+
+def _check_inputs(speed, torque) -> None:
+    require_input_speed(speed)
+    require_finite("input_torque", torque)
