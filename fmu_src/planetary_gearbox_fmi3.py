@@ -25,6 +25,7 @@ errors = importlib.import_module(LIBRARY + ".errors")
 kinematics = importlib.import_module(LIBRARY + ".dynamics.kinematics")
 np = importlib.import_module("numpy")
 
+STREAM_OPTIONS = ("antialias", "exact_speed")  # Boolean parameters that are GearboxStream options
 NOT_INITIALISED = (
     "the instance has no initialised state to step from (it was not initialised, was terminated, "
     "or a state saved before fmi3ExitInitializationMode or after fmi3Terminate was restored); "
@@ -62,15 +63,17 @@ class PlanetaryGearbox(Fmi3Slave):
             self.carrier_angle_frame = np.full(K, out.carrier_angle)
 
     def _new_stream(self, parameters, input_speed, input_torque, start_time=0.0):
+        # Stream options declared as parameters beside antialias (the FMI 2 list's), passed on by name.
+        options = {name: parameters[name] for name in STREAM_OPTIONS if name in parameters}
         try:
             gearset = fmi.gearset_from_parameters(parameters, self._base)
             return streaming.GearboxStream(
                 gearset,
-                antialias=parameters["antialias"],
                 input_speed=input_speed,
                 input_torque=input_torque,
                 start_time=start_time,
                 frame_size=self._frame_size,
+                **options,
             )
         except (errors.ConfigError, errors.InputError) as error:
             self.log(f"PlanetaryGearbox: {fmi.fmu_message(error)}", Fmi3Status.error)
