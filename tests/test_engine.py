@@ -370,3 +370,28 @@ def test_advance_refuses_values_that_are_not_numbers(paper_gearset, arguments, f
     with pytest.raises(InputError, match=fragment):
         engine.advance(1e-4, **arguments)
     assert engine.get_state() == before
+
+
+@pytest.mark.parametrize("kind", ["points", "means"])
+@pytest.mark.parametrize(
+    "speed_fraction, start, span",
+    [(1.0, 0.0, 1e-3), (1.0, 3.3e-6, 1e-3), (1.0, 0.0, 12e-3), (0.1, 0.0, 2e-3), (0.0, 0.0, 1e-3)],
+    ids=["1ms", "offset", "12ms", "slow", "standstill"],
+)
+def test_uniform_grid_outputs_equal_the_general_path(paper_gearset, monkeypatch, kind, speed_fraction, start, span):
+    # planetfmu.dynamics.grid_outputs (tables of exp(lambda*n*dt)) against the
+    # per-sample exponentials of the general path, on the same events.
+    import planetfmu.dynamics.track as track_module
+
+    speed = speed_fraction * paper_gearset.operation.input_speed
+    rate = 400e3 if kind == "means" else 50e3
+    grid = start + np.arange(round(span * rate) + 1) / rate
+    arguments = {"mean_edges": grid} if kind == "means" else {"sample_times": grid[1:]}
+    results = []
+    for general in (False, True):
+        if general:
+            monkeypatch.setattr(track_module, "uniform_grid", lambda values: None)
+        engine = Engine(paper_gearset, input_speed=speed)
+        results.append(np.concatenate([engine.advance(span + start, **arguments).values for _ in range(3)]))
+    scale = np.abs(results[1]).max(axis=0)
+    assert np.max(np.abs(results[0] - results[1]) / scale) < 1e-12

@@ -277,6 +277,7 @@ class SpeedDynamics:
         self.lam, self.V, self.Vinv, self.xeq = lam, V, Vinv, xeq
         self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
         self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
+        self.grid_tables: dict[tuple[str, float], np.ndarray] = {}  # uniform-grid kernels (.grid_outputs)
         self.out_modal, self.out_eq = out_modal, out_eq
         # The state is real, so its modal coordinates come in conjugate pairs:
         # outputs need one mode of each pair, counted twice, and the real modes.

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..config.checks import require_finite, require_input_speed, require_positive
 from ..errors import InputError
+from .grid_outputs import grid_means, grid_points, uniform_grid
 from .modal import SpeedDynamics
 
 __all__ = ["ModalTrack", "Samples"]
@@ -361,12 +362,12 @@ class ModalTrack:
         result = None
         if sample_times is not None:
             t = sample_times
-            values = self._point_values(t, event_times, event_segs, event_states)
+            values = self._point_values(t, event_times, event_segs, event_states, duration)
             result = Samples(self.time + t, self._angles(t), values)
         elif mean_edges is not None:
             edges = mean_edges
             centres = (edges[1:] + edges[:-1]) / 2
-            values = self._mean_values(edges, event_times, event_segs, event_states)
+            values = self._mean_values(edges, event_times, event_segs, event_states, duration)
             result = Samples(self.time + centres, self._angles(centres), values)
         # New state at the end of the step.
         k = int(event_segs[-1])
@@ -435,8 +436,13 @@ class ModalTrack:
             rows = np.nonzero(seg == k)[0]
             yield k, rows, e[rows]
 
-    def _point_values(self, t, event_times, event_segs, event_states) -> np.ndarray:
+    def _point_values(self, t, event_times, event_segs, event_states, duration) -> np.ndarray:
         dyn = self._dyn
+        grid = uniform_grid(t)
+        if grid is not None:
+            values = grid_points(dyn, self._torque, *grid, t.size, duration, event_times, event_segs, event_states)
+            if values is not None:
+                return values
         out = np.empty((t.size, self.output_count))
         for k, rows, ev in self._by_segment(t, event_times, event_segs):
             lam = dyn.half_lam[k]
@@ -444,8 +450,13 @@ class ModalTrack:
             out[rows] = (z @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
         return out
 
-    def _mean_values(self, edges, event_times, event_segs, event_states) -> np.ndarray:
+    def _mean_values(self, edges, event_times, event_segs, event_states, duration) -> np.ndarray:
         dyn = self._dyn
+        grid = uniform_grid(edges)
+        if grid is not None:
+            values = grid_means(dyn, self._torque, *grid, edges.size - 1, duration, event_times, event_segs, event_states)
+            if values is not None:
+                return values
         inner = event_times[(event_times > edges[0]) & (event_times < edges[-1])]
         cuts = np.union1d(edges, inner)
         starts, widths = cuts[:-1], np.diff(cuts)
