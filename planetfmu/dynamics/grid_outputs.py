@@ -28,14 +28,19 @@ _TABLES = 32  # tables kept per modal data set (one per grid spacing in use)
 
 
 def uniform_grid(values: np.ndarray) -> tuple[float, float] | None:
-    """(start, spacing) if ``values`` are start + j*spacing to 1e-12 of the spacing, else None."""
+    """(start, spacing) if ``values`` are start + j*spacing to 1e-9 of the spacing, else None.
+
+    Computed grids (k/fs) differ from start + j*spacing by round-off of the
+    largest value, far below 1e-9 of the spacing, and moving a sample by that
+    much changes an output by less than 1e-12 of its amplitude.
+    """
     if values.size < 2:
         return None
     spacing = (values[-1] - values[0]) / (values.size - 1)
     if not spacing > 0:
         return None
     grid = values[0] + np.arange(values.size) * spacing
-    if np.max(np.abs(values - grid)) > 1e-12 * spacing:
+    if np.max(np.abs(values - grid)) > 1e-9 * spacing:
         return None
     return float(values[0]), float(spacing)
 
@@ -69,11 +74,20 @@ def _event_coefficients(dyn, event_segs, event_states, offsets):
 
 
 def _batched(dyn, table, event_segs, coefficients, counts) -> np.ndarray:
-    """Rows n < counts[e] of table[k_e] * coefficients[e], contracted with the outputs, stacked."""
+    """Rows n < counts[e] of table[k_e] * coefficients[e], contracted with the outputs, stacked.
+
+    One matrix product per segment: the modal amplitudes of all events in
+    segment k at all their grid points, times the segment's output map.
+    """
     rows = int(counts.max())
-    kernels = table[event_segs, :rows]  # (E, rows, width)
-    weighted = coefficients[:, :, None] * dyn.pad_out[event_segs]  # (E, width, outputs)
-    values = np.matmul(kernels, weighted).real  # (E, rows, outputs)
+    outputs = dyn.pad_out.shape[2]
+    values = np.empty((event_segs.size, rows, outputs))
+    for k in np.unique(event_segs):
+        events = np.nonzero(event_segs == k)[0]
+        # Modal amplitudes at every grid point of these events, then one product with the output map.
+        modal = table[k, :rows][None, :, :] * coefficients[events][:, None, :]  # (E_k, rows, width)
+        product = modal.reshape(-1, modal.shape[2]) @ dyn.pad_out[k]
+        values[events] = product.real.reshape(events.size, rows, outputs)
     keep = np.arange(rows)[None, :] < counts[:, None]
     return values[keep]
 

@@ -284,8 +284,9 @@ class ModalTrack:
                 starts[0] = z
                 for i in range(1, cycles):
                     starts[i] = dyn.cycle_map @ starts[i - 1] + dyn.cycle_offset * torque
-                # (S, m, m) maps times (cycles, m) states, as one stacked BLAS product.
-                cyc_states = np.matmul(starts[None], dyn.from_cycle_start_t).transpose(1, 0, 2)
+                # (cycles, m) times every segment's map at once, as one 2-D BLAS product.
+                maps = dyn.from_cycle_start_t.transpose(1, 0, 2).reshape(z.size, S * z.size)
+                cyc_states = (starts @ maps).reshape(cycles, S, z.size)
                 cyc_states = cyc_states + dyn.from_cycle_start_offset[None] * torque
                 cycle_index = c + np.arange(cycles)
                 cyc_phase = cycle_index[:, None] + sched.boundaries[None, :]
