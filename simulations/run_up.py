@@ -38,7 +38,7 @@ from planetfmu.errors import InputError
 from planetfmu.fmi.build import DEFAULT_FMU_DIR
 from planetfmu.masters import cosimulate
 from planetfmu.runs.inputs import InputSchedule
-from planetfmu.signals.orders import order_map, order_track, ridge, spectrogram
+from planetfmu.signals.orders import resample_to_angle, ridge, spectrogram
 
 HARMONICS = (1, 2, 3)
 # Segment of the tracked mesh orders, in carrier revolutions.  The paper
@@ -210,10 +210,9 @@ def run(*, duration: float = 10.0, start_fraction: float = 0.1, end_fraction: fl
     spectra = spectrogram(record.signal, fs, window_duration=window, overlap=0.75, padding=4,
                           max_frequency=min(top, fs / 2), start_time=float(record.time[0]))
     mesh = ridge(spectra, zr * fc_of(spectra.time), band=0.1)
-    orders = order_map(record.time, record.carrier_angle, record.signal, revolutions=MAP_REVOLUTIONS,
-                       overlap=0.9, max_order=1.15 * max(HARMONICS) * zr)
-    tracks = {k: order_track(record.time, record.carrier_angle, record.signal, k * zr,
-                             revolutions=TRACK_REVOLUTIONS, overlap=0.9) for k in HARMONICS}
+    by_angle = resample_to_angle(record.time, record.carrier_angle, record.signal)  # once for all below
+    orders = by_angle.order_map(revolutions=MAP_REVOLUTIONS, overlap=0.9, max_order=1.15 * max(HARMONICS) * zr)
+    tracks = {k: by_angle.order_track(k * zr, revolutions=TRACK_REVOLUTIONS, overlap=0.9) for k in HARMONICS}
     modes = natural_modes(gearset)
     crossings = resonance_crossings(gearset, modes, (float(fc_of(0.0)), float(fc_of(duration))), HARMONICS)
     peaks = resonance_peaks(gearset, tracks, crossings)

@@ -7,8 +7,9 @@
   ramp from 85 % to 96 % of the operating speed, which takes the first mesh
   harmonic (859 -> 951 Hz) across the translational pair at 895.9 Hz and the
   second (1718 -> 1902 Hz) across the translational pair at 1771.7 Hz, which
-  harmonic 2 cannot excite.  300 steps: about 7 s if every new speed costs a
-  modal decomposition, less if the engine makes varying speed cheap.
+  harmonic 2 cannot excite.  300 steps: 7 to 25 s (idle to loaded machine)
+  if every new speed costs a modal decomposition, less if the engine makes
+  varying speed cheap.
 * The run-up figures (planetfmu.reports.run_up): the overlays drawn are the
   natural frequencies and the kinematic mesh lines.
 """
@@ -139,6 +140,12 @@ def test_resample_to_angle_default_never_coarser_than_the_record():
     assert resampled.signal == pytest.approx(
         2.0 * np.cos(17 * resampled.angle + 0.4) + 0.5 * np.cos(40 * resampled.angle)
         + 0.3 * np.sin(2 * math.pi * 700 * resampled.time), abs=1e-4)
+    # Resampled once, it serves every analysis alike.
+    assert resampled.order_map(revolutions=2).amplitude == pytest.approx(
+        ot.order_map(t, theta, x, revolutions=2).amplitude, abs=0)
+    assert resampled.order_track(17).amplitude == pytest.approx(ot.order_track(t, theta, x, 17).amplitude, abs=0)
+    assert resampled.order_spectrum(max_order=50).amplitude == pytest.approx(
+        ot.order_spectrum(t, theta, x, max_order=50).amplitude, abs=0)
 
 
 def test_spectrogram_amplitude_and_ridge_of_a_linear_chirp():

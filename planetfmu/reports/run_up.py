@@ -327,7 +327,8 @@ def order_map_figure(
             xt = speed_scale * track.rotation_frequency
             level = 20 * np.log10(np.maximum(track.amplitude / largest, 1e-6))
             curves[f"track {track.order:g}"] = Curve(xt, level)
-            lower.plot(xt, level, lw=0.9, label=f"order {track.order:g}")
+            hidden = " (below the scale)" if level.max() < -DYNAMIC_RANGE_DB else ""
+            lower.plot(xt, level, lw=0.9, label=f"order {track.order:g}{hidden}")
         lower.set_ylim(-DYNAMIC_RANGE_DB, 3.0)
         lower.set_ylabel("tracked order (dB)")
         lower.grid(True, alpha=0.4)

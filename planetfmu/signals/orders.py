@@ -134,6 +134,9 @@ class AngleSignal:
         The signal at those instants (unit of the signal).
     samples_per_revolution : int
         P (-), so orders up to P/2 are represented.
+
+    Its methods :meth:`order_spectrum`, :meth:`order_map` and
+    :meth:`order_track` analyse it without resampling again.
     """
 
     angle: np.ndarray
@@ -145,6 +148,21 @@ class AngleSignal:
     def revolutions(self) -> float:
         """Revolutions covered (-): samples over P."""
         return self.signal.size / self.samples_per_revolution
+
+    # The analyses of one resampling, so a record resampled once serves several.
+
+    def order_spectrum(self, *, max_order: float | None = None, padding: int = 1) -> "OrderSpectrum":
+        """:func:`order_spectrum` of this resampled signal (options and errors as there)."""
+        return _order_spectrum(self, max_order, padding)
+
+    def order_map(self, *, revolutions: float = 1.0, overlap: float = 0.75, max_order: float | None = None,
+                  padding: int = 1) -> "OrderMap":
+        """:func:`order_map` of this resampled signal (options and errors as there)."""
+        return _order_map(self, revolutions, overlap, max_order, padding)
+
+    def order_track(self, order: float, *, revolutions: float = 1.0, overlap: float = 0.75) -> "OrderTrack":
+        """:func:`order_track` of this resampled signal (options and errors as there)."""
+        return _order_track(self, order, revolutions, overlap)
 
 
 def _default_samples_per_revolution(theta: np.ndarray) -> int:
@@ -309,6 +327,10 @@ def order_spectrum(
         less than one revolution, or for an invalid ``max_order`` or ``padding``.
     """
     resampled = resample_to_angle(time, angle, signal, samples_per_revolution=samples_per_revolution)
+    return resampled.order_spectrum(max_order=max_order, padding=padding)
+
+
+def _order_spectrum(resampled: AngleSignal, max_order, padding) -> OrderSpectrum:
     padding = _padding(padding)
     P = resampled.samples_per_revolution
     revolutions = resampled.signal.size // P
@@ -420,10 +442,14 @@ def order_map(
         For the reasons of :func:`resample_to_angle`, if a segment is longer
         than the record, or for an invalid option.
     """
+    resampled = resample_to_angle(time, angle, signal, samples_per_revolution=samples_per_revolution)
+    return resampled.order_map(revolutions=revolutions, overlap=overlap, max_order=max_order, padding=padding)
+
+
+def _order_map(resampled: AngleSignal, revolutions, overlap, max_order, padding) -> OrderMap:
     revolutions = _positive("revolutions", revolutions)
     overlap = _overlap(overlap)
     padding = _padding(padding)
-    resampled = resample_to_angle(time, angle, signal, samples_per_revolution=samples_per_revolution)
     P = resampled.samples_per_revolution
     length, _, starts = _segments(resampled, revolutions, overlap)
     bins = _max_order_bins(max_order, length, P, padding)
@@ -498,10 +524,14 @@ def order_track(
     InputError
         As :func:`order_map`, or if ``order`` is not a number in (0, P/2).
     """
+    resampled = resample_to_angle(time, angle, signal, samples_per_revolution=samples_per_revolution)
+    return resampled.order_track(order, revolutions=revolutions, overlap=overlap)
+
+
+def _order_track(resampled: AngleSignal, order, revolutions, overlap) -> OrderTrack:
     order = _positive("order", order)
     revolutions = _positive("revolutions", revolutions)
     overlap = _overlap(overlap)
-    resampled = resample_to_angle(time, angle, signal, samples_per_revolution=samples_per_revolution)
     P = resampled.samples_per_revolution
     if order >= P / 2:
         raise InputError(f"order ({order:g}) must be below half the samples per revolution ({P}/2 = {P / 2:g})")
