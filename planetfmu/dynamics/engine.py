@@ -222,6 +222,8 @@ class Engine:
         if self.exact_speed:
             self._tracks[0]._change_inputs(speed, torque)  # decomposes at the new speed, or refuses
             return
+        if self._retime(speed, torque):
+            return
         try:
             tracks, weights, nodes = self._interpolating_tracks(speed, torque)
         except UnstableOperatingPoint:
@@ -240,10 +242,32 @@ class Engine:
         self._tracks, self._weights, self._nodes_used = tracks, weights, nodes
         self._block_left, self._held = BLOCK, 0.0
 
+    def _retime(self, speed: float, torque: float) -> bool:
+        """A new speed between the same two nodes: retime the tracks and restart them; False if it left them.
+
+        The same as new tracks on those nodes (the restart from the blend,
+        a new block), without building them.  Restarting matters: tracks that
+        ran apart and were blended with new weights would jump.
+        """
+        if len(self._nodes_used) != 2:
+            return False
+        j, w = bracket(speed * self._carrier_ratio)
+        if j != self._nodes_used[0]:
+            return False
+        x = self.physical_state()
+        f = mesh_frequency_of(self.gearset, speed * self._carrier_ratio)
+        for track in self._tracks:
+            view = track._dyn.retimed(f)
+            track.dynamics = lambda s, d=view: d
+            track._dyn, track._speed, track._torque = view, speed, torque
+            track.set_physical_state(x)
+        self._weights = np.array([1.0 - w, w])
+        self._block_left, self._held = BLOCK, 0.0
+        return True
+
     def _end_block(self) -> None:
         """Restart the interpolating tracks from their blend, or go exact after HOLD."""
         x = self.physical_state()
-        self._held += BLOCK
         if self._held >= HOLD * (1 - BLOCK_TOLERANCE):
             lead = self._tracks[0]
             lead.dynamics = self.dynamics
@@ -282,18 +306,19 @@ class Engine:
             return
         if speed != self.input_speed:
             _check_inputs(speed, 0.0)
-            held, left = 0.0, BLOCK
+            held = 0.0
         elif self._nodes_used:
-            held, left = self._held, self._block_left
+            held = self._held
         else:
             return
-        if held + left + duration >= HOLD * (1 - BLOCK_TOLERANCE):
+        if held + duration >= HOLD * (1 - BLOCK_TOLERANCE):
             self.dynamics(float(speed))
 
     def _after_piece(self, length: float, ends: bool) -> None:
         if self._block_left == math.inf:
             return
         self._block_left -= length
+        self._held += length
         if ends:
             self._end_block()
 

@@ -25,6 +25,7 @@ __all__ = ["grid_points", "grid_means", "uniform_grid", "MAX_TABLE"]
 #: Longest table of exp(lambda*n*dt) kept per segment (rows); longer spans take the general path.
 MAX_TABLE = 1024
 _TABLES = 32  # tables kept per modal data set (one per grid spacing in use)
+_FEW_EVENTS = 48  # up to this many events, one batched product beats one product per segment
 
 
 def uniform_grid(values: np.ndarray) -> tuple[float, float] | None:
@@ -81,6 +82,10 @@ def _batched(dyn, table, event_segs, coefficients, counts) -> np.ndarray:
     """
     rows = int(counts.max())
     outputs = dyn.pad_out.shape[2]
+    if event_segs.size <= _FEW_EVENTS:  # a short call: one batched product, no loop over segments
+        modal = table[event_segs, :rows] * coefficients[:, None, :]  # (E, rows, width)
+        values = np.matmul(modal, dyn.pad_out[event_segs]).real
+        return values[np.arange(rows)[None, :] < counts[:, None]]
     values = np.empty((event_segs.size, rows, outputs))
     for k in np.unique(event_segs):
         events = np.nonzero(event_segs == k)[0]
