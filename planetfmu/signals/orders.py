@@ -92,9 +92,8 @@ def _signal_arrays(time, angle, signal) -> tuple[np.ndarray, np.ndarray, np.ndar
     return t, theta, x
 
 
-def _positive(name: str, value, *, integer: bool = False, allow_none: bool = False):
-    if value is None and allow_none:
-        return None
+def _positive(name: str, value, *, integer: bool = False):
+    """``value`` as a float (an int with ``integer``) if it is a finite number > 0; InputError naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InputError(f"{name} must be a number > 0, got {value!r}")
     if integer and (not float(value).is_integer()):
@@ -268,8 +267,7 @@ class OrderSpectrum:
 
 
 def _padding(value) -> int:
-    padding = _positive("padding", value, integer=True)
-    return padding
+    return _positive("padding", value, integer=True)
 
 
 def _segment_spectrum(segment: np.ndarray, window: np.ndarray, size: int, bins: int) -> np.ndarray:
