@@ -23,6 +23,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/cosim.py
 	$(BIN)/python benchmarks/startup.py
 	$(BIN)/python benchmarks/record_files.py
+	$(BIN)/python benchmarks/speed_change.py
 
 clean:
 	rm -rf results build .pytest_cache

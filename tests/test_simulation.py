@@ -127,3 +127,17 @@ def test_bad_input_files(tmp_path, text, fragment):
 def test_bad_options(paper_gearset, kwargs, fragment):
     with pytest.raises(InputError, match=fragment):
         simulate(paper_gearset, **kwargs)
+
+
+def test_schedule_rows_on_communication_points_take_effect_there():
+    # Rows at m*1 ms and samples at k/fs: computed instants land an ulp either
+    # side of a row; each row must apply from its own sample on (found by the
+    # run-up study: 43 of 300 steps took the previous speed).
+    import planetfmu as pf
+
+    rows = np.arange(300) * 1e-3
+    speeds = 100.0 + np.arange(300)
+    schedule = pf.InputSchedule(rows, speeds, np.full(300, 150.0))
+    k = np.arange(300 * 50)
+    speed, _ = schedule.at(k / 50e3)
+    assert np.array_equal(speed, speeds[k // 50])

@@ -26,6 +26,7 @@ from ..errors import InputError
 __all__ = ["InputSchedule", "INPUT_COLUMNS"]
 
 INPUT_COLUMNS = ("input_speed", "input_torque")
+_ROUND_OFF = 1e-12  # relative: instants this close before a row's time take that row
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,8 +151,15 @@ class InputSchedule:
             raise InputError(f"input file {str(path)!r}: {error}") from None
 
     def at(self, times) -> tuple[np.ndarray, np.ndarray]:
-        """Speed (rad/s) and torque (N*m) in effect at ``times`` (s)."""
-        index = np.searchsorted(self.times, np.asarray(times, dtype=float), side="right") - 1
+        """Speed (rad/s) and torque (N*m) in effect at ``times`` (s).
+
+        An instant within 1e-12 (relative) before a row's time takes that row:
+        computed instants (k/fs, a master's t0 + m*h) land an ulp either side
+        of a row placed on a communication point, and must not take the
+        previous row's inputs for a whole step.
+        """
+        t = np.asarray(times, dtype=float)
+        index = np.searchsorted(self.times, t + _ROUND_OFF * np.abs(t), side="right") - 1
         index = np.clip(index, 0, self.times.size - 1)
         return self.input_speed[index], self.input_torque[index]
 
