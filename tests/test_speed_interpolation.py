@@ -110,3 +110,64 @@ def test_state_restores_bit_for_bit_while_interpolating():
 def test_exact_speed_must_be_a_bool():
     with pytest.raises(InputError, match="exact_speed must be True or False"):
         Engine(GEARSET, exact_speed="yes")
+
+
+def test_a_state_saved_while_interpolating_restores_into_an_exact_engine():
+    source = Engine(GEARSET)
+    source.step(1e-4, 0.95 * SPEED, TORQUE)
+    assert source.interpolating
+    exact, reference = Engine(GEARSET, exact_speed=True), Engine(GEARSET, exact_speed=True)
+    reference.step(1e-4, 0.95 * SPEED, TORQUE)
+    exact.set_state(source.get_state())
+    assert not exact.interpolating
+    # From then on the exact path: a new speed is decomposed, the phase follows it.
+    for _ in range(30):
+        a, b = exact.step(1e-4, 0.8 * SPEED, TORQUE), reference.step(1e-4, 0.8 * SPEED, TORQUE)
+    assert exact.phase == pytest.approx(reference.phase, rel=1e-12)
+    assert _relative_rms(a, b) < BOUND
+
+
+def test_a_refused_step_builds_nothing():
+    engine = Engine(GEARSET)
+    engine.step(1e-3, 0.96 * SPEED, TORQUE)
+    before = engine.get_state(), list(engine._cache), list(engine._nodes)
+    with pytest.raises(InputError, match="input_torque"):
+        engine.step(0.03, 0.951 * SPEED, float("nan"))  # long enough to reach the hold
+    with pytest.raises(InputError, match="input_torque"):
+        engine.step_means(0.03, 0.951 * SPEED, float("nan"), 8)
+    assert (engine.get_state(), list(engine._cache), list(engine._nodes)) == before
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda s: s.update(weights=[2.0, -1.0]),
+        lambda s: s.update(block_left=None),
+        lambda s: s["tracks"][1].update(phase=[s["tracks"][1]["phase"][0] + 0.5, 0.0]),
+        lambda s: s.update(nodes=[s["nodes"][0] + 3, s["nodes"][1] + 3]),
+        lambda s: s["tracks"][0].update(z_real=[float("nan")] * len(s["tracks"][0]["z_real"])),
+    ],
+    ids=["weights", "no-block", "clocks", "nodes", "nan"],
+)
+def test_inconsistent_states_are_refused_and_change_nothing(change):
+    engine = Engine(GEARSET)
+    engine.step(3e-4, 0.97 * SPEED, TORQUE)
+    state = json.loads(json.dumps(engine.get_state()))
+    change(state)
+    before = engine.get_state(), list(engine._nodes)
+    with pytest.raises(InputError, match="not an engine state"):
+        engine.set_state(state)
+    assert (engine.get_state(), list(engine._nodes)) == before
+
+
+def test_a_long_call_after_a_speed_change_matches_the_exact_path():
+    fast, exact = Engine(GEARSET), Engine(GEARSET, exact_speed=True)
+    times = np.arange(1, 5001) / 50e3
+    a = fast.advance(0.1, 0.9 * SPEED, TORQUE, sample_times=times).values
+    b = exact.advance(0.1, 0.9 * SPEED, TORQUE, sample_times=times).values
+    assert not fast.interpolating  # exact after the 20 ms hold, within the call
+    assert _relative_rms(a, b) < BOUND
+    edges = np.arange(8 * 5000 + 1) / 400e3
+    a = fast.advance(0.1, 0.85 * SPEED, TORQUE, mean_edges=edges).values
+    b = exact.advance(0.1, 0.85 * SPEED, TORQUE, mean_edges=edges).values
+    assert _relative_rms(a, b) < BOUND

@@ -279,22 +279,22 @@ class Engine:
             track.set_physical_state(x)
         self._block_left = BLOCK
 
-    def _pieces(self, duration: float) -> list[tuple[float, float, bool]]:
-        """Split ``duration`` (s) at the block ends: (start, length, a block ends after it).
+    def _walk(self, duration: float):
+        """Split ``duration`` (s) at the block ends, lazily: yields (start, length) of each piece.
 
-        Blocks after the first are BLOCK long; a split after the engine has
-        gone exact mid-call is harmless (exact integration in two parts).
+        Each piece ends at the end of the call or at a block end (to round-off);
+        the caller advances the tracks and then calls :meth:`_after_piece`,
+        which restarts the tracks (or goes exact) at a block end.
         """
-        if self._block_left == math.inf:
-            return [(0.0, duration, False)]
-        pieces, start, block = [], 0.0, self._block_left
-        while duration - start > block * (1 + BLOCK_TOLERANCE):
-            pieces.append((start, block, True))
-            start += block
-            block = BLOCK
-        left = duration - start
-        pieces.append((start, left, abs(left - block) <= BLOCK * BLOCK_TOLERANCE))
-        return pieces
+        start = 0.0
+        while True:
+            left = duration - start
+            if self._block_left == math.inf or left <= self._block_left * (1 + BLOCK_TOLERANCE):
+                yield start, left
+                return
+            length = self._block_left
+            yield start, length
+            start += length
 
     def _prepare_hold(self, speed, duration: float) -> None:
         """Build (or refuse) the exact data at ``speed`` that a call of ``duration`` (s) will switch to.
@@ -314,12 +314,13 @@ class Engine:
         if held + duration >= HOLD * (1 - BLOCK_TOLERANCE):
             self.dynamics(float(speed))
 
-    def _after_piece(self, length: float, ends: bool) -> None:
+    def _after_piece(self, length: float) -> None:
+        """Count ``length`` (s) of the block and the hold; at a block end, restart or go exact."""
         if self._block_left == math.inf:
             return
         self._block_left -= length
         self._held += length
-        if ends:
+        if self._block_left <= BLOCK * BLOCK_TOLERANCE:
             self._end_block()
 
     def _blend(self, parts: list) -> np.ndarray:
@@ -427,22 +428,38 @@ class Engine:
             raise InputError(f"not an engine state: {error}") from None
         if len(track_states) not in (1, 2) or weights.shape != (len(track_states),) or len(nodes) not in (0, len(track_states)):
             raise InputError("not an engine state: its tracks, nodes and weights do not fit together")
-        tracks = []
-        for index, track_state in enumerate(track_states):
-            if nodes:
-                try:
-                    speed = float(track_state["input_speed"])
-                except (KeyError, TypeError, ValueError) as error:
-                    raise InputError(f"not an engine state: {error}") from None
-                _check_inputs(speed, 0.0)
-                data = self._node_data([nodes[index]])[0].retimed(mesh_frequency_of(self.gearset, speed * self._carrier_ratio))
-                provider = lambda s, d=data: d  # noqa: E731
-            else:
-                provider = self.dynamics
-            track = ModalTrack.from_state(self, provider, track_state)
-            tracks.append(track)
+        # Every part is checked, and every modal data set built (or refused), before anything changes.
+        parsed = [ModalTrack.blank(self, None).parse_state(track_state) for track_state in track_states]
+        speed, torque = parsed[0][1], parsed[0][2]
+        if any(p[1:] != parsed[0][1:] for p in parsed[1:]):
+            raise InputError("not an engine state: its tracks hold different inputs, segments or clocks")
+        if nodes:
+            j, w = bracket(speed * self._carrier_ratio)
+            expected = (j,) if w == 0 else (j, j + 1)
+            if (
+                nodes != expected
+                or not np.allclose(weights, [1.0] if w == 0 else [1 - w, w], rtol=0, atol=1e-9)
+                or not (0 <= block_left <= BLOCK * (1 + BLOCK_TOLERANCE) and 0 <= held < math.inf)
+            ):
+                raise InputError("not an engine state: its interpolation nodes, weights or block do not fit its speed")
+            exact = self.dynamics(speed) if self.exact_speed else None  # may refuse, before nodes are cached
+            data = [d.retimed(mesh_frequency_of(self.gearset, speed * self._carrier_ratio)) for d in self._node_data(nodes)]
+            providers = [lambda s, d=d: d for d in data]
+        elif weights.tolist() != [1.0] or block_left != math.inf or held != math.inf:
+            raise InputError("not an engine state: an exact state has one track, weight 1 and no block")
+        else:
+            providers = [self.dynamics]
+            self.dynamics(speed)  # may refuse
+        tracks = [ModalTrack.from_state(self, provider, ts) for provider, ts in zip(providers, track_states)]
         self._tracks, self._weights, self._nodes_used = tracks, weights, nodes
         self._block_left, self._held = block_left, held
+        if self.exact_speed and nodes:
+            # A state saved while interpolating, restored into an engine that must be exact.
+            x = self.physical_state()
+            lead = tracks[0]
+            lead.dynamics, lead._dyn = self.dynamics, exact
+            lead.set_physical_state(x)
+            self._use_exact(lead)
 
     # ----- stepping ---------------------------------------------------------------
     def advance(
@@ -502,57 +519,64 @@ class Engine:
         if mean_edges is not None:
             return self._advance_means(duration, mean_edges)
         parts = []
-        for start, length, ends in self._pieces(duration):
+        slack = BLOCK * BLOCK_TOLERANCE
+        for start, length in self._walk(duration):
+            if len(self._tracks) == 1 and self._block_left == math.inf:
+                length = duration - start  # gone exact: the rest in one call
             if sample_times is None:
                 for track in self._tracks:
                     track.advance(length)
             else:
                 # A sample at a block end (to round-off) takes the blend before the
                 # restart, as step() returns.
-                slack = BLOCK * BLOCK_TOLERANCE
-                lower = sample_times >= start if start == 0 else sample_times > start + slack
-                inside = sample_times[lower & (sample_times <= start + length + slack)] - start
-                if inside.size:
-                    inside = np.minimum(inside, length)
-                    samples = [track.advance(length, sample_times=inside) for track in self._tracks]
+                low = 0 if start == 0 else int(np.searchsorted(sample_times, start + slack, side="right"))
+                high = int(np.searchsorted(sample_times, start + length + slack, side="right"))
+                inside = np.minimum(sample_times[low:high] - start, length) if high > low else None
+                samples = [track.advance(length, sample_times=inside) for track in self._tracks]
+                if inside is not None:
                     parts.append(Samples(samples[0].times, samples[0].carrier_angle, self._blend([s.values for s in samples])))
-                else:
-                    for track in self._tracks:
-                        track.advance(length)
-            self._after_piece(length, ends)
+            self._after_piece(length)
+            if start + length >= duration:
+                break
         if sample_times is None:
             return None
         return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
 
     def _advance_means(self, duration: float, edges: np.ndarray) -> Samples:
         """Means over ``edges`` across block ends: the means of the pieces, weighted by their widths."""
-        pieces = self._pieces(duration)
-        cuts = np.array([start for start, _, _ in pieces[1:]])
-        fine = np.union1d(edges, cuts[(cuts > edges[0]) & (cuts < edges[-1])])
-        values = np.empty((fine.size - 1, self.output_count))
-        for start, length, ends in pieces:
-            inside = fine[(fine >= start) & (fine <= start + length)]
-            if inside.size >= 2:
-                local = np.minimum(inside - start, length)
+        left_edges, widths, pieces = [], [], []
+        for start, length in self._walk(duration):
+            if len(self._tracks) == 1 and self._block_left == math.inf:
+                length = duration - start  # gone exact: the rest in one call
+            end = start + length
+            a, b = max(start, edges[0]), min(end, edges[-1])
+            done = 0.0
+            if a < b:
+                points = np.concatenate([[a], edges[(edges > a) & (edges < b)], [b]])
+                local = np.minimum(points - start, length)
                 if local[0] > 0:
                     for track in self._tracks:
                         track.advance(local[0])
-                parts = [track.advance(local[-1] - local[0], mean_edges=local - local[0]) for track in self._tracks]
-                first = int(np.searchsorted(fine, inside[0]))
-                values[first : first + inside.size - 1] = self._blend([p.values for p in parts])
-                rest = length - local[-1]
-            else:
-                rest = length
-            if rest > 0:
+                means = [track.advance(local[-1] - local[0], mean_edges=local - local[0]) for track in self._tracks]
+                pieces.append(self._blend([m.values for m in means]))
+                left_edges.append(points[:-1])
+                widths.append(np.diff(points))
+                done = local[-1]
+            if length > done:
                 for track in self._tracks:
-                    track.advance(rest)
-            self._after_piece(length, ends)
-        widths = np.diff(fine)
-        index = np.searchsorted(fine, edges[:-1])
-        means = np.add.reduceat(values * widths[:, None], index, axis=0) / np.diff(edges)[:, None]
+                    track.advance(length - done)
+            self._after_piece(length)
+            if end >= duration:
+                break
+        left, width = np.concatenate(left_edges), np.concatenate(widths)
+        interval = np.clip(np.searchsorted(edges, left + 0.5 * width) - 1, 0, edges.size - 2)
+        totals = np.zeros((edges.size - 1, self.output_count))
+        np.add.at(totals, interval, np.concatenate(pieces) * width[:, None])
+        means = totals / np.diff(edges)[:, None]
         centres = (edges[1:] + edges[:-1]) / 2
         t0 = self.time - duration
-        angles = self.carrier_angle - 2 * math.pi * mesh_frequency_of(self.gearset, self.input_speed * self._carrier_ratio) * (duration - centres) / self.gearset.geometry.ring_teeth
+        f = mesh_frequency_of(self.gearset, self.input_speed * self._carrier_ratio)
+        angles = self.carrier_angle - 2 * math.pi * f * (duration - centres) / self.gearset.geometry.ring_teeth
         return Samples(t0 + centres, angles, means)
 
     def step(self, duration: float, input_speed: float, input_torque: float) -> np.ndarray:
@@ -571,13 +595,15 @@ class Engine:
         require_finite("duration", duration)
         if duration < 0:
             raise InputError(f"duration must be >= 0 s, got {duration!r}")
+        if input_speed != self.input_speed or input_torque != self.input_torque:
+            _check_inputs(input_speed, input_torque)  # before _prepare_hold builds anything
         self._prepare_hold(input_speed, duration)
         self._hold_inputs(input_speed, input_torque)
-        if len(self._tracks) == 1 and self._block_left == math.inf:
-            return self._tracks[0].step(duration, self.input_speed, self.input_torque)
-        for start, length, ends in self._pieces(duration):
+        for start, length in self._walk(duration):
+            if len(self._tracks) == 1 and self._block_left == math.inf:
+                return self._tracks[0].step(duration - start, self.input_speed, self.input_torque)
             values = self._blend([track.step(length, track._speed, track._torque) for track in self._tracks])
-            self._after_piece(length, ends)
+            self._after_piece(length)
         return values
 
     def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
@@ -596,14 +622,15 @@ class Engine:
         if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
             raise InputError(f"intervals must be an integer >= 1, got {intervals!r}")
         require_positive("duration", duration, "s")
+        if input_speed != self.input_speed or input_torque != self.input_torque:
+            _check_inputs(input_speed, input_torque)  # before _prepare_hold builds anything
         self._prepare_hold(input_speed, duration)
         self._hold_inputs(input_speed, input_torque)
         if len(self._tracks) == 1 and self._block_left == math.inf:
             return self._tracks[0].step_means(duration, self.input_speed, self.input_torque, intervals)
         if duration <= self._block_left * (1 + BLOCK_TOLERANCE):
-            ends = abs(duration - self._block_left) <= BLOCK * BLOCK_TOLERANCE
             means = self._blend([t.step_means(duration, t._speed, t._torque, intervals) for t in self._tracks])
-            self._after_piece(duration, ends)
+            self._after_piece(duration)
             return means
         edges = np.arange(intervals + 1) * (duration / intervals)
         return self._advance_means(duration, edges).values

@@ -94,9 +94,15 @@ class ModalTrack:
     @classmethod
     def from_state(cls, parts, dynamics, state: dict) -> "ModalTrack":
         """A track restored from :meth:`get_state` (raises InputError if it does not fit)."""
+        track = cls.blank(parts, dynamics)
+        track.set_state(state)
+        return track
+
+    @classmethod
+    def blank(cls, parts, dynamics) -> "ModalTrack":
+        """A track with no state yet: for :meth:`parse_state`, then :meth:`set_state`."""
         track = cls.__new__(cls)
         track._attach(parts, dynamics)
-        track.set_state(state)
         return track
 
     def _attach(self, parts, dynamics) -> None:
@@ -192,6 +198,16 @@ class ModalTrack:
         InputError
             If the state does not fit this engine.
         """
+        z, speed, torque, segment, cycle, time_sum, phase_sum = self.parse_state(state)
+        self._set_dynamics(speed, torque)
+        self._segment, self._cycle, self._z = segment, cycle, z
+        self._time_sum, self._phase_sum = time_sum, phase_sum
+
+    def parse_state(self, state: dict) -> tuple:
+        """The values of a :meth:`get_state` state, checked against this track (raises InputError).
+
+        Returns (z, speed, torque, segment, cycle, time_sum, phase_sum).
+        """
         try:
             z = np.array(state["z_real"], dtype=float) + 1j * np.array(state["z_imag"], dtype=float)
             speed, torque = float(state["input_speed"]), float(state["input_torque"])
@@ -202,10 +218,10 @@ class ModalTrack:
             raise InputError(f"not an engine state: {error}") from None
         if z.shape != (self.state_size,) or not 0 <= segment < self.schedule.segments:
             raise InputError("the state belongs to another gear set (state size or segment count differ)")
+        if not (np.all(np.isfinite(z)) and all(map(math.isfinite, time_sum + phase_sum))):
+            raise InputError("not an engine state: its modal state, time and phase must be finite")
         _check_inputs(speed, torque)
-        self._set_dynamics(speed, torque)
-        self._segment, self._cycle, self._z = segment, cycle, z
-        self._time_sum, self._phase_sum = time_sum, phase_sum
+        return z, speed, torque, segment, cycle, time_sum, phase_sum
 
     def set_physical_state(self, x: np.ndarray) -> None:
         """Replace the state [r, r'] (m, m/s) at the current phase and inputs."""
