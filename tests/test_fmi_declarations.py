@@ -348,3 +348,16 @@ def test_the_documented_variables_are_the_declared_ones(section, fmu):
         if spec.name[-2:] not in ("_2", "_3", "_4")
     }
     assert documented == declared
+
+
+def test_input_derivatives_are_not_declared_because_pythonfmu_refuses_them(fmus, descriptions):
+    # pythonfmu 0.7's C wrapper answers fmi2SetRealInputDerivatives with
+    # "FMI function not supported" (fmi2Error), so the gearbox cannot take a
+    # speed ramp within a step from an FMI 2 master; it declares as much.
+    assert descriptions["PlanetaryGearbox"].coSimulation.canInterpolateInputs is False
+    instance = _initialise(fmus["PlanetaryGearbox"], "derivatives", {})
+    try:
+        with pytest.raises(FmuError, match="fmi2SetRealInputDerivatives"):
+            instance.call(instance.fmu.setRealInputDerivatives, instance.refs(["input_speed"]), [1], [10.0])
+    finally:
+        instance.close()
