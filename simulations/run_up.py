@@ -38,7 +38,7 @@ from planetfmu.errors import InputError
 from planetfmu.fmi.build import DEFAULT_FMU_DIR
 from planetfmu.masters import cosimulate
 from planetfmu.runs.inputs import InputSchedule
-from planetfmu.signals.orders import resample_to_angle, ridge, spectrogram
+from planetfmu.signals.orders import parabolic_peak, resample_to_angle, ridge, spectrogram
 
 HARMONICS = (1, 2, 3)
 # Segment of the tracked mesh orders, in carrier revolutions.  The paper
@@ -60,15 +60,15 @@ PEAK_BAND = 0.05
 
 
 def ramp_schedule(gearset: GearSet, *, start_fraction: float, end_fraction: float, duration: float,
-                  step: float, frame_size: int = 50) -> InputSchedule:
+                  step: float) -> InputSchedule:
     """A sun-speed ramp sampled once per communication step.
 
-    Row m holds the ramp's speed at the middle of step m, t_m + step/2,
-    t_m = m*step, so the carrier angle follows the continuous ramp to second
-    order in the step.  Rows m >= 1 start half a sample (step/(2*frame_size))
-    before t_m: the master samples the schedule at k/fs, which rounds to
-    either side of m*step, and a row starting exactly at t_m would leave some
-    steps with the speed of the step before.
+    Row m starts at the communication point t_m = m*step and holds the
+    ramp's speed at the middle of step m, t_m + step/2, so the carrier angle
+    follows the continuous ramp to second order in the step.  The master
+    samples the schedule at k/fs, an ulp either side of t_m;
+    :meth:`~planetfmu.runs.inputs.InputSchedule.at` gives an instant that
+    close before a row that row.
 
     Parameters
     ----------
@@ -80,8 +80,6 @@ def ramp_schedule(gearset: GearSet, *, start_fraction: float, end_fraction: floa
         Ramp length (s).
     step : float
         Communication step (s).
-    frame_size : int
-        Samples per step K (-): fixes the half-sample lead of the rows.
 
     Returns
     -------
@@ -105,8 +103,7 @@ def ramp_schedule(gearset: GearSet, *, start_fraction: float, end_fraction: floa
     points = np.arange(steps) * step
     full = gearset.operation.input_speed
     speed = full * (start_fraction + (end_fraction - start_fraction) * (points + step / 2) / duration)
-    times = np.where(points > 0, points - step / (2 * frame_size), 0.0)
-    return InputSchedule(times, speed, np.full(steps, gearset.operation.input_torque))
+    return InputSchedule(points, speed, np.full(steps, gearset.operation.input_torque))
 
 
 def ramp_carrier_frequency(gearset: GearSet, start_fraction: float, end_fraction: float, duration: float, t):
@@ -115,18 +112,25 @@ def ramp_carrier_frequency(gearset: GearSet, start_fraction: float, end_fraction
     return carrier_speed(gearset, sun) / (2 * math.pi)
 
 
-def resonance_peaks(gearset: GearSet, tracks: dict, crossings) -> list[dict]:
+def resonance_peaks(tracks: dict, crossings) -> list[dict]:
     """For each visible crossing: where the tracked harmonic peaked near it.
+
+    Parameters
+    ----------
+    tracks : dict
+        Harmonic k -> OrderTrack of order k*Zr.
+    crossings : sequence of Crossing
+        :func:`planetfmu.reports.run_up.resonance_crossings`; only the visible ones are looked at.
 
     Returns
     -------
     list of dict
         ``harmonic``, ``mode`` (Mode), ``natural_hz``, ``peak_hz`` (the
         harmonic's frequency at the largest tracked amplitude within
-        +/-PEAK_BAND of the natural frequency, refined by a parabola through
-        the log amplitudes), ``peak_amplitude`` and ``edge_amplitude`` (the
-        largest at the ends of that band), or ``peak_hz`` None if the run
-        does not cover the band.
+        +/-PEAK_BAND of the natural frequency, refined by
+        :func:`planetfmu.signals.orders.parabolic_peak`), ``peak_amplitude``
+        and ``edge_amplitude`` (the largest at the ends of that band), or
+        ``peak_hz`` None if the run does not cover the band.
     """
     out = []
     for crossing in crossings:
@@ -142,12 +146,8 @@ def resonance_peaks(gearset: GearSet, tracks: dict, crossings) -> list[dict]:
         i = int(inside[np.argmax(a[inside])]) if inside.size else 0
         # A maximum only if it is not where the band or the record ends.
         if inside.size >= 3 and inside[0] < i < inside[-1]:
-            peak = f[i]
-            lo, mid, hi = np.log(a[i - 1 : i + 2])
-            curvature = lo - 2 * mid + hi
-            if curvature < 0:
-                # Segments are uniform in angle, nearly uniform in frequency over three of them.
-                peak = f[i] + 0.5 * (lo - hi) / curvature * (f[i + 1] - f[i - 1]) / 2
+            # Segments are uniform in angle, nearly uniform in frequency over three of them.
+            peak = f[i] + parabolic_peak(a, i) * (f[i + 1] - f[i - 1]) / 2
             row.update(peak_hz=float(peak), peak_amplitude=float(a[i]),
                        edge_amplitude=float(max(a[inside[0]], a[inside[-1]])))
         out.append(row)
@@ -186,24 +186,27 @@ def run(*, duration: float = 10.0, start_fraction: float = 0.1, end_fraction: fl
     -------
     dict
         ``record``; ``inputs`` (the InputSchedule); ``seconds`` (co-simulation
-        wall time, s); ``modes`` (stationary natural modes); ``spectrogram``;
+        wall time, s; None when ``record`` was given); ``modes`` (stationary natural modes); ``spectrogram``;
         ``mesh_ridge`` (the strongest line within +/-10 % of Zr*f_c(t) in each
         spectrogram segment, :class:`~planetfmu.signals.orders.Ridge`);
         ``order_map``; ``tracks`` (harmonic -> OrderTrack of order k*Zr);
         ``crossings`` (:func:`planetfmu.reports.run_up.resonance_crossings`);
-        ``peaks`` (:func:`resonance_peaks`); ``figures`` (paths written).
+        ``peaks`` (:func:`resonance_peaks`); ``figures`` (paths written);
+        ``drawn`` (``"spectrogram"``, ``"order_map"`` -> the
+        :class:`~planetfmu.reports.figures.PaperFigure` written).
     """
     from planetfmu.reports.run_up import order_map_figure, resonance_crossings, spectrogram_figure
 
     gearset = gearset or GearSet()
     zr = gearset.geometry.ring_teeth
     inputs = ramp_schedule(gearset, start_fraction=start_fraction, end_fraction=end_fraction, duration=duration,
-                           step=step, frame_size=frame_size)
-    started = clock.perf_counter()
+                           step=step)
+    seconds = None
     if record is None:
+        started = clock.perf_counter()
         record = cosimulate(gearset, fmu_dir=fmu_dir, duration=duration, inputs=inputs, frame_size=frame_size,
                             step=step, progress=progress)
-    seconds = clock.perf_counter() - started
+        seconds = clock.perf_counter() - started
     fs = record.sample_rate
     fc_of = lambda t: ramp_carrier_frequency(gearset, start_fraction, end_fraction, duration, t)  # noqa: E731
     top = 1.15 * max(HARMONICS) * zr * float(fc_of(duration))
@@ -215,19 +218,21 @@ def run(*, duration: float = 10.0, start_fraction: float = 0.1, end_fraction: fl
     tracks = {k: by_angle.order_track(k * zr, revolutions=TRACK_REVOLUTIONS, overlap=0.9) for k in HARMONICS}
     modes = natural_modes(gearset)
     crossings = resonance_crossings(gearset, modes, (float(fc_of(0.0)), float(fc_of(duration))), HARMONICS)
-    peaks = resonance_peaks(gearset, tracks, crossings)
-    figures = []
+    peaks = resonance_peaks(tracks, crossings)
+    figures, drawn = [], {}
     if spectrogram_path is not None:
         t_line = np.linspace(record.time[0], record.time[-1], 200)
         figure = spectrogram_figure(spectra, modes=modes, mesh_time=t_line, mesh_frequency=zr * fc_of(t_line),
                                     harmonics=HARMONICS)
         figures.append(_save(figure, spectrogram_path))
+        drawn["spectrogram"] = figure
     if order_map_path is not None:
         ratio = gearset.geometry.sun_teeth / (gearset.geometry.sun_teeth + gearset.geometry.ring_teeth)
         figure = order_map_figure(orders, modes=modes, mesh_order=zr, harmonics=HARMONICS,
                                   speed_scale=60 / ratio, speed_label="sun speed (rpm)",
                                   tracks=list(tracks.values()))
         figures.append(_save(figure, order_map_path))
+        drawn["order_map"] = figure
     return {
         "record": record,
         "inputs": inputs,
@@ -240,6 +245,7 @@ def run(*, duration: float = 10.0, start_fraction: float = 0.1, end_fraction: fl
         "crossings": crossings,
         "peaks": peaks,
         "figures": figures,
+        "drawn": drawn,
     }
 
 

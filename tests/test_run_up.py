@@ -166,6 +166,44 @@ def test_spectrogram_amplitude_and_ridge_of_a_linear_chirp():
     assert r.frequency == pytest.approx(500 + 300 * c.time, abs=0.1)
 
 
+def test_dc_and_the_nyquist_order_show_their_amplitude():
+    # One-sided spectra double every bin but DC and, for an even segment, the
+    # Nyquist bin (order P/2), which have no negative twin.  Sampled exactly
+    # at the angle grid (P = 64 per revolution of a 100 Hz rotation), the
+    # resampling is exact and 1.5 + 0.25*cos(32*theta) shows 1.5 at order 0
+    # and 0.25 at order 32, in the spectrum and in every segment of the map.
+    P, f_rot, revolutions = 64, 100.0, 8
+    theta = 2 * math.pi * np.arange(revolutions * P + 1) / P
+    t = theta / (2 * math.pi * f_rot)
+    x = 1.5 + 0.25 * np.cos(P / 2 * theta)
+    spectrum = ot.order_spectrum(t, theta, x, samples_per_revolution=P)
+    assert spectrum.order[-1] == P / 2
+    assert spectrum.amplitude_at(0) == pytest.approx(1.5, rel=1e-9)
+    assert spectrum.amplitude_at(P / 2) == pytest.approx(0.25, rel=1e-9)
+    assert spectrum.amplitude[2:-2].max() < 1e-9  # the Hann window spreads each line over its neighbours only
+    m = ot.order_map(t, theta, x, samples_per_revolution=P, revolutions=2, overlap=0.5)
+    assert m.order[-1] == P / 2
+    assert m.amplitude[:, 0] == pytest.approx(1.5, rel=1e-9)
+    assert m.amplitude[:, -1] == pytest.approx(0.25, rel=1e-9)
+    # The spectrogram agrees (it halved both already): fs = P*f_rot, Nyquist at fs/2.
+    s = ot.spectrogram(x, P * f_rot, window_duration=2 / f_rot)
+    assert s.amplitude[:, 0] == pytest.approx(1.5, rel=1e-9)
+    assert s.amplitude[:, -1] == pytest.approx(0.25, rel=1e-9)
+    # With max_order below P/2 the last bin kept is an ordinary one, doubled as before.
+    below = ot.order_spectrum(t, theta, 0.25 * np.cos(8 * theta), samples_per_revolution=P, max_order=8)
+    assert below.amplitude[-1] == pytest.approx(0.25, rel=1e-9)
+
+
+def test_parabolic_peak_finds_the_vertex_between_bins():
+    # exp(-(k - 10.3)^2/8): a Gaussian line, whose log is a parabola with its vertex at 10.3.
+    a = np.exp(-((np.arange(20) - 10.3) ** 2) / 8)
+    assert ot.parabolic_peak(a, 10) == pytest.approx(0.3, abs=1e-12)
+    # No neighbour on one side, a non-positive amplitude, or no maximum: no shift.
+    assert ot.parabolic_peak(a, 0) == 0.0 and ot.parabolic_peak(a, 19) == 0.0
+    assert ot.parabolic_peak([1.0, 0.0, 2.0], 1) == 0.0
+    assert ot.parabolic_peak([1.0, 2.0, 4.0], 1) == 0.0
+
+
 @pytest.mark.parametrize(
     "call, message",
     [
@@ -248,7 +286,9 @@ def _damping_ratio(f_n):
 def test_run_up_inputs_change_every_communication_step(run_up):
     record, inputs = run_up["record"], run_up["inputs"]
     assert record.sample_rate == pytest.approx(50_000.0) and record.time.size == 15_000
-    assert inputs.times.size == 300 and np.diff(inputs.times[1:]) == pytest.approx(1e-3)
+    # One row per communication step, starting on it (the master's k/fs land an ulp either side).
+    assert np.array_equal(inputs.times, np.arange(300) * 1e-3)
+    assert run_up["seconds"] > 0
     # Every step a new speed: 300 distinct speeds, held over 50 samples each.
     assert np.unique(record.input_speed).size == 300
     assert np.all(np.diff(record.input_speed.reshape(300, 50), axis=1) == 0)
@@ -335,6 +375,42 @@ def test_run_up_figures_draw_the_modes_and_the_mesh_lines(run_up):
     for path in run_up["figures"]:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert [p.name for p in run_up["figures"]] == ["spectrogram.png", "order_map.png"]
+    # What the figures show, read back from their axes.
+    zr = ZR
+    modes = [m for m in run_up["modes"] if m.frequency_hz > 0]
+    spectra = run_up["spectrogram"]
+    (ax, _colorbar) = run_up["drawn"]["spectrogram"].figure.axes
+    lines = [(line.get_xdata(), line.get_ydata()) for line in ax.get_lines()]
+    horizontal = sorted(float(y[0]) for x, y in lines if len(y) == 2 and y[0] == y[1])
+    assert horizontal == pytest.approx(sorted(m.frequency_hz for m in modes if m.frequency_hz <= spectra.frequency[-1]))
+    mesh, _ = _sweep()
+    rising = [(np.asarray(x), np.asarray(y)) for x, y in lines if len(y) > 2]
+    assert len(rising) == 3  # harmonics 1, 2, 3 of Zr*f_c(t)
+    for k, (x, y) in enumerate(rising, start=1):
+        assert y == pytest.approx(k * mesh(x), rel=1e-9)
+    # The colours are the spectrogram in dB re its largest value.
+    (mesh_image,) = ax.collections
+    levels = np.asarray(mesh_image.get_array()).reshape(spectra.frequency.size, spectra.time.size)
+    assert levels.max() == 0.0 and levels.min() >= -60.0
+    peak = np.unravel_index(np.argmax(spectra.amplitude), spectra.amplitude.shape)
+    assert levels[peak[1], peak[0]] == 0.0
+    ax, lower, _colorbar = run_up["drawn"]["order_map"].figure.axes
+    flat = sorted(float(line.get_ydata()[0]) for line in ax.get_lines() if len(line.get_ydata()) == 2)
+    assert flat == [zr, 2 * zr, 3 * zr]  # the mesh orders k*Zr, whatever the speed
+    orders = run_up["order_map"]
+    curves = [np.asarray(line.get_ydata()) for line in ax.get_lines() if len(line.get_ydata()) > 2]
+    expected = [m.frequency_hz / orders.rotation_frequency for m in modes
+                if (m.frequency_hz / orders.rotation_frequency).min() <= orders.order[-1]]
+    assert len(curves) == len(expected) > 0
+    for curve, order in zip(curves, expected):
+        assert curve == pytest.approx(order)
+    # Beneath, the tracked mesh orders in dB re the largest of them.
+    tracks = run_up["tracks"]
+    largest = max(float(np.max(track.amplitude)) for track in tracks.values())
+    drawn = [np.asarray(line.get_ydata()) for line in lower.get_lines()]
+    assert len(drawn) == 3
+    for level, k in zip(drawn, (1, 2, 3)):
+        assert level == pytest.approx(20 * np.log10(np.maximum(tracks[k].amplitude / largest, 1e-6)))
 
 
 # --------------------------------------------------------------------------- the figures' overlays

@@ -132,7 +132,10 @@ def test_run_up_script_command_line():
     full = GearSet().operation.input_speed
     points = np.arange(10_000) * 1e-3
     assert schedule.input_speed == pytest.approx(full * (0.1 + 0.9 * (points + 5e-4) / 10.0), rel=1e-12)
-    # Sampled at the instants k/fs the master uses, every step gets its own speed.
+    # Each row starts on its communication point, m*1 ms exactly ...
+    assert np.array_equal(schedule.times, points)
+    # ... and sampled at the instants k/fs the master uses (an ulp either side
+    # of m*1 ms), every step gets its own speed.
     fs = 50 / 1e-3
     speeds, _ = schedule.at(np.arange(0, 500_000, 50) / fs)
     assert np.array_equal(speeds, schedule.input_speed)

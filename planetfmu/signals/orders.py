@@ -49,6 +49,7 @@ __all__ = [
     "order_track",
     "spectrogram",
     "ridge",
+    "parabolic_peak",
     "MAX_SAMPLES_PER_REVOLUTION",
 ]
 
@@ -271,8 +272,15 @@ def _padding(value) -> int:
 
 
 def _segment_spectrum(segment: np.ndarray, window: np.ndarray, size: int, bins: int) -> np.ndarray:
+    """Peak amplitudes of the first ``bins`` bins of the ``size``-point spectrum of a windowed segment.
+
+    One-sided: every bin is doubled but DC and, for an even ``size``, the
+    Nyquist bin (order P/2), which have no negative twin (as :func:`spectrogram`).
+    """
     amplitude = 2 * np.abs(np.fft.rfft(segment * window, size)[:bins]) / window.sum()
     amplitude[0] /= 2
+    if size % 2 == 0 and bins == size // 2 + 1:
+        amplitude[-1] /= 2
     return amplitude
 
 
@@ -706,10 +714,22 @@ def ridge(spectra: Spectrogram, expected, *, band: float = 0.1) -> Ridge:
             raise InputError(f"no bin within +/-{band:g}*{centre:g} Hz (resolution {spectra.resolution:g} Hz)")
         a = spectra.amplitude[row]
         i = int(inside[np.argmax(a[inside])])
-        peaks[row], amplitudes[row] = f[i], a[i]
-        if 0 < i < f.size - 1 and np.all(a[i - 1 : i + 2] > 0):
-            lo, mid, hi = np.log(a[i - 1 : i + 2])
-            curvature = lo - 2 * mid + hi
-            if curvature < 0:
-                peaks[row] = f[i] + 0.5 * (lo - hi) / curvature * spectra.resolution
+        peaks[row] = f[i] + parabolic_peak(a, i) * spectra.resolution
+        amplitudes[row] = a[i]
     return Ridge(spectra.time.copy(), f0, peaks, amplitudes)
+
+
+def parabolic_peak(amplitude, i: int) -> float:
+    """Offset (in bins) of the vertex of the parabola through the log amplitudes at bins i-1, i, i+1.
+
+    The usual refinement of a peak's position between bins (exact for a
+    Gaussian line shape).  0 where bin ``i`` has no neighbour on both sides, an amplitude is
+    not positive, or the three do not make a maximum (the curvature is not
+    negative).  Multiply by the bin spacing for a frequency or an order.
+    """
+    a = np.asarray(amplitude, dtype=float)
+    if not (0 < i < a.size - 1) or not np.all(a[i - 1 : i + 2] > 0):
+        return 0.0
+    lo, mid, hi = np.log(a[i - 1 : i + 2])
+    curvature = lo - 2 * mid + hi
+    return float(0.5 * (lo - hi) / curvature) if curvature < 0 else 0.0
