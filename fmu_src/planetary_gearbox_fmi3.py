@@ -25,7 +25,6 @@ errors = importlib.import_module(LIBRARY + ".errors")
 kinematics = importlib.import_module(LIBRARY + ".dynamics.kinematics")
 np = importlib.import_module("numpy")
 
-STREAM_OPTIONS = ("antialias", "exact_speed")  # Boolean parameters that are GearboxStream options
 NOT_INITIALISED = (
     "the instance has no initialised state to step from (it was not initialised, was terminated, "
     "or a state saved before fmi3ExitInitializationMode or after fmi3Terminate was restored); "
@@ -62,18 +61,16 @@ class PlanetaryGearbox(Fmi3Slave):
                 self.__dict__[name] = np.full(K, value)
             self.carrier_angle_frame = np.full(K, out.carrier_angle)
 
-    def _new_stream(self, parameters, input_speed, input_torque, start_time=0.0):
-        # Stream options declared as parameters beside antialias (the FMI 2 list's), passed on by name.
-        options = {name: parameters[name] for name in STREAM_OPTIONS if name in parameters}
+    def _new_stream(self, parameters, input_speed, input_torque):
         try:
             gearset = fmi.gearset_from_parameters(parameters, self._base)
             return streaming.GearboxStream(
                 gearset,
+                antialias=parameters["antialias"],
+                exact_speed=parameters["exact_speed"],
                 input_speed=input_speed,
                 input_torque=input_torque,
-                start_time=start_time,
                 frame_size=self._frame_size,
-                **options,
             )
         except (errors.ConfigError, errors.InputError) as error:
             self.log(f"PlanetaryGearbox: {fmi.fmu_message(error)}", Fmi3Status.error)
@@ -86,28 +83,20 @@ class PlanetaryGearbox(Fmi3Slave):
         state = super()._get_fmu_state()
         state["_clock_set"] = self._clock_set
         state["_stream"] = None if self._stream is None else self._stream.get_state()
-        # The inputs the engine holds (the input variables may hold a value a refused step did not take).
-        engine = None if self._stream is None else self._stream.engine
-        state["_stream_inputs"] = None if engine is None else [engine.input_speed, engine.input_torque]
         return state
 
     def _set_fmu_state(self, state):
         state = dict(state)
         saved = state.pop("_stream", None)
-        inputs = state.pop("_stream_inputs", None)
         clock_set = bool(state.pop("_clock_set", True))
         stream = None
         if saved is not None:
-            # Rebuild from the saved parameters and engine inputs before anything changes.
+            # Rebuild from the saved parameters and engine inputs (the input
+            # variables may hold a value a refused step did not take) before
+            # anything changes.
             parameters = {s.name: state[s.name] for s in self._specs if s.causality == "parameter"}
             try:
-                speed, torque = (float(value) for value in inputs)
-            except (TypeError, ValueError) as error:
-                reason = f"PlanetaryGearbox: cannot restore the FMU state: no engine inputs ({error})"
-                self.log(reason, Fmi3Status.error)
-                raise ValueError(reason) from None
-            stream = self._new_stream(parameters, speed, torque)
-            try:
+                stream = self._new_stream(parameters, *streaming.GearboxStream.saved_inputs(saved))
                 stream.set_state(saved)
             except errors.InputError as error:
                 self.log(f"PlanetaryGearbox: cannot restore the FMU state: {error}", Fmi3Status.error)

@@ -1,7 +1,7 @@
 """FMI 3.0 FMUs (pythonfmu3): same interface and physics as the FMI 2 builds, frames as Float64 arrays.
 
 The FMI 2 build is the reference: the same inputs and steps give the same
-outputs (tested to 1e-12 relative RMS; they agree bit for bit).  One test per
+outputs, bit for bit (tested equal).  One test per
 workaround of pythonfmu3 0.3.4 (docs/fmu.md, 'FMI 3.0'), each failing without it.
 """
 
@@ -330,7 +330,7 @@ def test_chain_matches_the_fmi2_build(fmu_dir, K, antialias, coupling):
     np.testing.assert_array_equal(fmi3.time, fmi2.time)
     assert fmi3.time.size == round(DURATION * 5e4)
     for column in COLUMNS:
-        assert _relative_rms(getattr(fmi3, column), getattr(fmi2, column)) < 1e-12, column
+        np.testing.assert_array_equal(getattr(fmi3, column), getattr(fmi2, column), err_msg=column)
     assert fmi3.input_speed[-1] == 0.9 * SPEED  # the schedule changed inside the record
 
 
@@ -349,8 +349,7 @@ def test_simulate_fmu_matches_the_fmi2_build(fmu_dir, K):
     np.testing.assert_array_equal(fmi3["time"], fmi2["time"])
     for name in names[:2]:
         reference = fmi2[name] if K == 1 else np.column_stack([fmi2[f"{name}[{k}]"] for k in range(1, K + 1)])
-        assert np.asarray(fmi3[name]).shape == reference.shape
-        assert _relative_rms(np.asarray(fmi3[name]).reshape(len(reference), -1), reference.reshape(len(reference), -1)) < 1e-12
+        np.testing.assert_array_equal(np.asarray(fmi3[name]), reference, err_msg=name)  # shape and values
     np.testing.assert_array_equal(fmi3["carrier_angle"], fmi2["carrier_angle"])
 
 
@@ -502,3 +501,88 @@ def test_unreadable_state_is_refused_with_its_reason(fmu_dir):
     finally:
         fmu.freeInstance()
         shutil.rmtree(folder, ignore_errors=True)
+
+
+@pytest.mark.parametrize("tool", ["pythonfmu", "pythonfmu3"])
+def test_both_guards_refuse_an_unreadable_state_with_their_own_status(tool):
+    """One guard (pythonfmu_guard.guard_hooks) serves both tools; each logs with its own error status."""
+    from planetfmu.fmi import fmi3, pythonfmu_guard
+
+    if tool == "pythonfmu":
+        from pythonfmu import Fmi2Slave as Base
+        from pythonfmu.enums import Fmi2Status as Status
+        decorate = pythonfmu_guard.survive_hook_errors
+    else:
+        from pythonfmu3 import Fmi3Slave as Base
+        from pythonfmu3.enums import Fmi3Status as Status
+        decorate = fmi3.survive_hook_errors
+    restored = []
+    slave_class = decorate(type("Probe", (Base,), {"_set_fmu_state": lambda self, state: restored.append(state)}))
+    logged = []
+    # Stands in for an instance: the guard logs through it (and, as the hook raises, balances its references).
+    probe = type("Probe", (), {"log": lambda self, message, status: logged.append((message, status)),
+                               "log_queue": []})()
+    state = slave_class._fmu_state_from_bytes(b"not a state")  # the wrapper calls it on the class: never raises
+    assert pythonfmu_guard.UNREADABLE_STATE in state
+    with pytest.raises(ValueError, match="not a serialised state"):
+        slave_class._set_fmu_state(probe, state)
+    assert restored == [] and len(logged) == 1
+    assert logged[0][1] is Status.error and "Probe: cannot restore the FMU state" in logged[0][0]
+    slave_class._set_fmu_state(probe, {"x": 1.0})  # a readable state goes through
+    assert restored == [{"x": 1.0}]
+
+
+def test_the_fmi3_plumbing_imports_pythonfmu3_only_when_a_slave_calls_it():
+    code = (
+        "import sys, planetfmu.fmi.fmi3, planetfmu.fmi.pythonfmu_guard, planetfmu.runs.stream\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('pythonfmu', 'pythonfmu3', 'fmpy')))"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("exact_speed", [False, True])
+def test_state_saved_after_a_refused_step_restores(fmu_dir, exact_speed):
+    """As the FMI 2 gearbox: the stream is rebuilt from the inputs its own state holds (GearboxStream.saved_inputs).
+
+    The input variable still holds the refused speed, the engine the last
+    one it took; the state carries nothing else for them.  exact_speed (a
+    parameter of the FMI 2 list) reaches the rebuilt stream.
+    """
+    from fmpy.fmi1 import FMICallException
+
+    K, H = 50, 1e-3
+    fmu, refs, folder = _plain(fmu_dir / NAMES[K][0], f"refused{exact_speed}")
+    reference, _, reference_folder = _plain(fmu_dir / NAMES[K][0], f"reference{exact_speed}")
+    outputs = [refs[name] for name in ("ring_acc_y", "v_2", "carrier_angle", "mesh_frequency")]
+    count = 2 * K + 2
+    try:
+        for instance in (fmu, reference):
+            instance.enterInitializationMode()
+            instance.setBoolean([refs["exact_speed"]], [exact_speed])
+            instance.exitInitializationMode()
+            instance.doStep(0.0, H)
+        fmu.setFloat64([refs["input_speed"]], [20000.0])  # past the stability limit
+        with pytest.raises(FMICallException, match="status 2"):
+            fmu.doStep(H, H)
+        state = fmu.getFMUState()
+        decoded = json.loads(bytes(fmu.serializeFMUState(state)).decode("utf-8"))
+        assert "_stream_inputs" not in decoded and decoded["input_speed"] == 20000.0
+        assert decoded["exact_speed"] is exact_speed
+        fmu.setFMUState(state)  # the engine's own inputs rebuild it
+        with pytest.raises(FMICallException, match="status 2"):
+            fmu.doStep(H, H)  # the restored input variable still holds 20000
+        rows, expected = [], []
+        for m in range(1, 6):
+            for instance in (fmu, reference):
+                instance.setFloat64([refs["input_speed"]], [SPEED * (1 + 0.01 * m)])
+                instance.doStep(m * H, H)
+            rows.append(fmu.getFloat64(outputs, count))
+            expected.append(reference.getFloat64(outputs, count))
+        assert rows == expected  # bit for bit
+        fmu.freeFMUState(state)
+    finally:
+        for instance, path in ((fmu, folder), (reference, reference_folder)):
+            instance.terminate()
+            instance.freeInstance()
+            shutil.rmtree(path, ignore_errors=True)

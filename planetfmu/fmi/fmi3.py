@@ -9,9 +9,12 @@ units, bounds, descriptions, start values), with three differences:
 * the independent variable ``time`` (s) comes first, as FMI 3 requires.
 
 :func:`fmi3_variables` derives the FMI 3 list from the FMI 2 one, so there is
-one list to maintain.  planetfmu itself never imports pythonfmu3: the slaves in
-``fmu_src/`` pass it to :func:`register`, which also carries the workarounds
-of pythonfmu3 0.3.4 that a slave needs (docs/fmu.md, 'FMI 3.0'):
+one list to maintain.  The physics (and importing this module) never imports
+pythonfmu, pythonfmu3 or fmpy; this FMI plumbing imports pythonfmu3 lazily,
+only when a slave in ``fmu_src/`` calls it: the slaves pass their pythonfmu3
+to :func:`register`, and :func:`survive_hook_errors` imports its status enum.
+The two carry the workarounds of pythonfmu3 0.3.4 that a slave needs
+(docs/fmu.md, 'FMI 3.0'):
 
 * its array setter calls ``np.reshape(..., newshape=...)``, which numpy 2.4
   rejects: every array variable gets its own getter and setter here;
@@ -22,11 +25,10 @@ of pythonfmu3 0.3.4 that a slave needs (docs/fmu.md, 'FMI 3.0'):
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, replace
 
 from ..config import GearSet
-from .pythonfmu_guard import UNREADABLE_STATE, _balanced_on_error, _tolerant_deserialiser
+from .pythonfmu_guard import guard_hooks
 from .variables import (
     FmuDeclarations, VariableSpec, _check_frame_size, declarations, gearbox_variables, sensor_variables,
 )
@@ -221,24 +223,9 @@ def survive_hook_errors(cls):
 
     The same balance of the wrapper's extra release when a hook raises, the
     same tolerant state deserialiser (the wrapper calls it on the class), and
-    an unreadable state refused with a message by ``_set_fmu_state``.
+    an unreadable state refused with a message by ``_set_fmu_state``
+    (:func:`.pythonfmu_guard.guard_hooks`, with pythonfmu3's hooks and status).
     """
-    cls._fmu_state_from_bytes = staticmethod(_tolerant_deserialiser(cls._fmu_state_from_bytes))
-    cls._set_fmu_state = _refusing_unreadable(cls._set_fmu_state)
-    for name in PYTHONFMU3_HOOKS:
-        setattr(cls, name, _balanced_on_error(getattr(cls, name)))
-    return cls
+    from pythonfmu3.enums import Fmi3Status  # the slave imported pythonfmu3 already
 
-
-def _refusing_unreadable(set_state):
-    @functools.wraps(set_state)
-    def hook(self, state):
-        if isinstance(state, dict) and UNREADABLE_STATE in state:
-            from pythonfmu3.enums import Fmi3Status
-
-            reason = f"{type(self).__name__}: cannot restore the FMU state: not a serialised state ({state[UNREADABLE_STATE]})"
-            self.log(reason, Fmi3Status.error)
-            raise ValueError(reason)
-        return set_state(self, state)
-
-    return hook
+    return guard_hooks(cls, PYTHONFMU3_HOOKS, Fmi3Status.error)

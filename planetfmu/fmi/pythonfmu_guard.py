@@ -1,14 +1,17 @@
-"""A workaround of pythonfmu 0.7 for the slaves in fmu_src/: a hook that raises must not corrupt the host.
+"""A workaround of pythonfmu 0.7 (and pythonfmu3 0.3.4) for the slaves in fmu_src/: a hook that raises must not corrupt the host.
 
 Kept apart from the variable lists (:mod:`.variables`): this is about the
-wrapper's reference counting, not the FMUs' interface.
+wrapper's reference counting, not the FMUs' interface.  :func:`guard_hooks`
+serves both tools; :func:`survive_hook_errors` is it for pythonfmu, and
+:func:`planetfmu.fmi.fmi3.survive_hook_errors` for pythonfmu3.  pythonfmu is
+imported only when a slave applies the decorator.
 """
 
 from __future__ import annotations
 
 import functools
 
-__all__ = ["PYTHONFMU_HOOKS", "UNREADABLE_STATE", "survive_hook_errors"]
+__all__ = ["PYTHONFMU_HOOKS", "UNREADABLE_STATE", "survive_hook_errors", "guard_hooks"]
 
 # The Python methods pythonfmu's C++ wrapper calls on a slave.  When one raises,
 # the wrapper (PySlaveInstance::handle_py_exception) releases its references to
@@ -45,9 +48,28 @@ def survive_hook_errors(cls):
     further call after fmi2Fatal); a host that never frees the instance keeps
     its memory, as it would without the error.
     """
+    from pythonfmu.enums import Fmi2Status  # the slave imported pythonfmu already
+
+    return guard_hooks(cls, PYTHONFMU_HOOKS, Fmi2Status.error)
+
+
+def guard_hooks(cls, hooks, error_status):
+    """Guard the slave class ``cls`` of pythonfmu or pythonfmu3 (:func:`survive_hook_errors`).
+
+    Parameters
+    ----------
+    cls : type
+        The slave class; changed in place and returned.
+    hooks : sequence of str
+        The methods the tool's C++ wrapper calls on an instance
+        (:data:`PYTHONFMU_HOOKS`, :data:`planetfmu.fmi.fmi3.PYTHONFMU3_HOOKS`).
+    error_status
+        The tool's error status (``Fmi2Status.error``, ``Fmi3Status.error``),
+        logged with the refusal of an unreadable state.
+    """
     cls._fmu_state_from_bytes = staticmethod(_tolerant_deserialiser(cls._fmu_state_from_bytes))
-    cls._set_fmu_state = _refusing_unreadable(cls._set_fmu_state)
-    for name in PYTHONFMU_HOOKS:
+    cls._set_fmu_state = _refusing_unreadable(cls._set_fmu_state, error_status)
+    for name in hooks:
         setattr(cls, name, _balanced_on_error(getattr(cls, name)))
     return cls
 
@@ -66,14 +88,14 @@ def _tolerant_deserialiser(deserialise):
     return from_bytes
 
 
-def _refusing_unreadable(set_state):
+def _refusing_unreadable(set_state, error_status):
+    """``set_state`` that first refuses the marker of an unreadable blob: logged with ``error_status``, then raised."""
+
     @functools.wraps(set_state)
     def hook(self, state):
         if isinstance(state, dict) and UNREADABLE_STATE in state:
-            from pythonfmu.enums import Fmi2Status
-
             reason = f"{type(self).__name__}: cannot restore the FMU state: not a serialised state ({state[UNREADABLE_STATE]})"
-            self.log(reason, Fmi2Status.error)
+            self.log(reason, error_status)
             raise ValueError(reason)
         return set_state(self, state)
 
