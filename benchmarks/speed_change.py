@@ -10,7 +10,8 @@ paper's gear set at 50 kHz through :func:`planetfmu.simulate`:
    motor FMU's speed at a 1 ms communication step);
 3. the same ramp with a new value every 20 us sample;
 4. the exact path (``exact_speed=True``, one modal decomposition per
-   distinct speed) on a short span of ramp 2, scaled per simulated second.
+   distinct speed) on a short span of ramp 2, scaled per simulated second,
+   and the errors of ramps 2 and 3 against it (ramp 3 over 4 ms).
 
 each with anti-aliased acquisition (the default) and with point values.
 The last line is JSON: the wall times, real-time factors (simulated seconds
@@ -78,6 +79,13 @@ def main() -> None:
         fast = simulate(gearset, duration=span, inputs=short, antialias=antialias)
         exact = simulate(gearset, duration=span, inputs=short, antialias=antialias, exact_speed=True)
         result[f"{mode}_interpolation_error"] = float(
+            np.sqrt(np.mean((fast.signal - exact.signal) ** 2) / np.mean(exact.signal**2))
+        )
+        # A new speed every sample: one engine call for the whole run, blocks at their mean speed.
+        per_sample = ramp(gearset, 4e-3, 1 / SAMPLE_RATE)
+        fast = simulate(gearset, duration=4e-3, inputs=per_sample, antialias=antialias)
+        exact = simulate(gearset, duration=4e-3, inputs=per_sample, antialias=antialias, exact_speed=True)
+        result[f"{mode}_per_sample_error"] = float(
             np.sqrt(np.mean((fast.signal - exact.signal) ** 2) / np.mean(exact.signal**2))
         )
     for key, value in result.items():

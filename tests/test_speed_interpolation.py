@@ -171,3 +171,74 @@ def test_a_long_call_after_a_speed_change_matches_the_exact_path():
     a = fast.advance(0.1, 0.85 * SPEED, TORQUE, mean_edges=edges).values
     b = exact.advance(0.1, 0.85 * SPEED, TORQUE, mean_edges=edges).values
     assert _relative_rms(a, b) < BOUND
+
+
+# ----- a speed that changes within one call (Engine.advance_profile) ---------------------------------
+def test_a_held_profile_on_the_exact_path_equals_advance():
+    times = np.arange(1, 501) / 50e3
+    a = Engine(GEARSET, exact_speed=True).advance(0.01, sample_times=times)
+    b = Engine(GEARSET, exact_speed=True).advance_profile([0.0, 0.004, 0.01], [SPEED, SPEED], TORQUE, sample_times=times)
+    assert np.max(np.abs(a.values - b.values)) < 1e-12 * np.abs(a.values).max()
+    assert np.allclose(a.carrier_angle, b.carrier_angle, rtol=0, atol=1e-12)
+
+
+def test_a_ramp_advances_the_phase_by_its_exact_integral():
+    from planetfmu.dynamics.kinematics import carrier_speed, mesh_frequency
+
+    engine = Engine(GEARSET, input_speed=0.5 * SPEED)
+    slope = 2000.0  # rad/s^2
+    engine.advance_profile([0.0, 0.01], [0.5 * SPEED], TORQUE, slopes=[slope])
+    per_speed = mesh_frequency(GEARSET, carrier_speed(GEARSET, 1.0))  # Hz per rad/s of sun speed
+    exact = per_speed * (0.5 * SPEED * 0.01 + 0.5 * slope * 0.01**2)
+    assert engine.phase == pytest.approx(exact, rel=1e-13)
+    assert engine.input_speed == pytest.approx(0.5 * SPEED + slope * 0.01, rel=1e-14)
+
+
+def test_held_steps_converge_to_the_ramp():
+    # The ramp's switching instants are exact; a staircase of n held steps at
+    # the pieces' mid speeds approaches it as n grows (phase error ~ 1/n^2).
+    # A gentle ramp keeps both runs in the same 1 ms blocks at the same mean
+    # speeds, so only the phase differs.
+    times = np.arange(1, 101) / 50e3
+    start, slope, span = 0.6 * SPEED, 30.0, 2e-3
+    ramp = Engine(GEARSET, input_speed=start).advance_profile([0.0, span], [start], TORQUE, slopes=[slope], sample_times=times)
+    errors = []
+    for n in (10, 40, 160):
+        knots = np.linspace(0.0, span, n + 1)
+        mid = start + slope * (knots[:-1] + knots[1:]) / 2
+        steps = Engine(GEARSET, input_speed=start).advance_profile(knots, mid, TORQUE, sample_times=times)
+        errors.append(_relative_rms(steps.values, ramp.values))
+    assert errors[0] / errors[1] > 10 and errors[1] / errors[2] > 10  # 16 for 1/n^2
+    assert errors[2] < 2 * errors[0] * (10 / 160) ** 2
+
+
+@pytest.mark.parametrize(
+    "arguments, fragment",
+    [
+        (dict(knot_times=[0.0, 1e-3], input_speeds=[-1.0]), "input_speeds"),
+        (dict(knot_times=[0.0, 1e-3, 1e-3], input_speeds=[SPEED, SPEED]), "increase strictly"),
+        (dict(knot_times=[0.0, 1e-3], input_speeds=[10.0], slopes=[-20000.0]), ">= 0 over every piece"),
+        (dict(knot_times=[0.0, 1e-3], input_speeds=[SPEED], sample_times=[2e-3]), "sample_times"),
+    ],
+)
+def test_bad_profiles_are_refused_and_change_nothing(arguments, fragment):
+    engine = Engine(GEARSET)
+    before = engine.get_state()
+    with pytest.raises(InputError, match=fragment):
+        engine.advance_profile(input_torque=TORQUE, **arguments)
+    assert engine.get_state() == before
+
+
+def test_a_profile_through_an_unstable_speed_is_refused_before_anything_changes():
+    import dataclasses
+
+    from planetfmu.config import Damping
+
+    gearset = dataclasses.replace(GEARSET, damping=Damping(stiffness_coefficient=5e-7))
+    engine = Engine(gearset)
+    engine.step(1e-4, SPEED, TORQUE)
+    before = engine.get_state()
+    unstable = 4861 * 2 * np.pi / 60  # rad/s: rho 1.15 with this damping (tests/test_stability.py)
+    with pytest.raises(InputError, match="unstable"):
+        engine.advance_profile([0.0, 1e-3, 2e-3], [SPEED, unstable], TORQUE)
+    assert engine.get_state() == before

@@ -32,7 +32,8 @@ from .kinematics import mesh_frequency as mesh_frequency_of
 from .mesh_schedule import MeshSchedule
 from .modal import ReducedModel, SpeedDynamics
 from .model import StructuralModel
-from .speed_interpolation import BLOCK, BLOCK_TOLERANCE, HOLD, NODE_SPACING, bracket
+from .phase_profile import PhaseProfile
+from .speed_interpolation import BLOCK, BLOCK_TOLERANCE, HOLD, NODE_SPACING, SPREAD, bracket
 from .stability import UnstableOperatingPoint
 from .track import ModalTrack, Samples, _check_times
 
@@ -579,6 +580,179 @@ class Engine:
         angles = self.carrier_angle - 2 * math.pi * f * (duration - centres) / self.gearset.geometry.ring_teeth
         return Samples(t0 + centres, angles, means)
 
+    def advance_profile(
+        self,
+        knot_times,
+        input_speeds,
+        input_torque: float | None = None,
+        *,
+        slopes=None,
+        sample_times=None,
+        mean_edges=None,
+    ) -> Samples | None:
+        """Advance through a speed that changes within the call, and sample the outputs.
+
+        The sun speed is ``input_speeds[i] + slopes[i]*(t - knot_times[i])`` on
+        piece i, [knot_times[i], knot_times[i+1]]: held per piece (default) or a
+        linear ramp.  The mesh phase is its exact integral, so every switching
+        instant is exact.  The modal data follow the speed in blocks of at
+        most :data:`~.speed_interpolation.BLOCK` and of at most
+        :data:`~.speed_interpolation.SPREAD` of carrier speed, each at its mean
+        speed (interpolated between nodes, or decomposed with ``exact_speed``).
+        One call replaces one :meth:`advance` per piece: a speed that changes
+        at every sample costs about as much as a held one.
+
+        Parameters
+        ----------
+        knot_times : array_like (n + 1,)
+            Piece boundaries relative to the start of the call (s): 0 first,
+            strictly increasing; the last is the call's duration.
+        input_speeds : array_like (n,)
+            Sun speed at the start of each piece (rad/s), >= 0.
+        input_torque : float, optional
+            Sun torque over the call (N*m); default: unchanged.
+        slopes : array_like (n,), optional
+            Sun acceleration over each piece (rad/s^2); default 0.  The speed
+            must stay >= 0.
+        sample_times, mean_edges : array_like, optional
+            As :meth:`advance`, within [0, duration].
+
+        Returns
+        -------
+        Samples or None
+
+        Raises
+        ------
+        InputError
+            For invalid arguments or a speed the stability check refuses;
+            every argument and every modal data set is checked before
+            anything changes.
+        """
+        torque = self.input_torque if input_torque is None else input_torque
+        require_finite("input_torque", torque)
+        torque = float(torque)
+        scale = mesh_frequency_of(self.gearset, self._carrier_ratio)  # Hz of mesh per rad/s of sun speed
+        try:
+            knots = np.asarray(knot_times, dtype=float)
+            speeds = np.asarray(input_speeds, dtype=float)
+            rates = None if slopes is None else np.asarray(slopes, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("knot_times, input_speeds and slopes must be arrays of numbers") from None
+        if speeds.ndim != 1 or speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
+            raise InputError("input_speeds must be a 1-D array of finite speeds >= 0 rad/s")
+        profile = PhaseProfile(knots, speeds * scale, None if rates is None else rates * scale)
+        duration = profile.duration
+        if sample_times is not None and mean_edges is not None:
+            raise InputError("give either sample_times or mean_edges, not both")
+        if sample_times is not None:
+            sample_times = _check_times("sample_times", sample_times, duration, strict=False)
+        if mean_edges is not None:
+            mean_edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+        blocks = self._profile_blocks(profile, scale)
+        end_speed = profile.end_rate / scale
+        # Every modal data set the call needs, built (or refused) before anything changes.
+        plans = [self._block_plan(speed) for _, _, speed in blocks]
+        end_plan = self._block_plan(end_speed)
+        t0, angle0 = self.time, self.carrier_angle
+        x, lead = self.physical_state(), self._tracks[0]
+        parts, pieces = [], []
+        for (a, b, speed), (data, weights, _, exact) in zip(blocks, plans):
+            tracks = self._seeded_tracks(data, exact, x, speed, torque, lead)
+            sub = profile.between(a, b)
+            if sample_times is not None:
+                low = 0 if a == 0 else int(np.searchsorted(sample_times, a, side="right"))
+                high = int(np.searchsorted(sample_times, b, side="right"))
+                local = np.minimum(sample_times[low:high] - a, b - a) if high > low else None
+                got = [t.advance_profile(sub, sample_times=local) for t in tracks]
+                if local is not None:
+                    parts.append(Samples(got[0].times, got[0].carrier_angle, _mix(weights, [g.values for g in got])))
+            elif mean_edges is not None and max(a, mean_edges[0]) < min(b, mean_edges[-1]):
+                lo, hi = max(a, mean_edges[0]), min(b, mean_edges[-1])
+                points = np.concatenate([[lo], mean_edges[(mean_edges > lo) & (mean_edges < hi)], [hi]])
+                got = [t.advance_profile(sub, mean_edges=np.minimum(points - a, b - a)).values for t in tracks]
+                pieces.append((points[:-1], np.diff(points), _mix(weights, got)))
+            else:
+                for t in tracks:
+                    t.advance_profile(sub)
+            x, lead = _mix(weights, [t.physical_state() for t in tracks]), tracks[0]
+        # From here on the end speed is held: its own nodes (or exact data), seeded from the blend.
+        data, weights, nodes, exact = end_plan
+        f_end = profile.end_rate
+        data = data if exact else [d.retimed(f_end) for d in data]
+        tracks = self._seeded_tracks(data, exact, x, end_speed, torque, lead)
+        if exact:
+            self._use_exact(tracks[0])
+        else:
+            self._tracks, self._weights, self._nodes_used = tracks, weights, nodes
+            self._block_left, self._held = BLOCK, 0.0
+        if sample_times is not None:
+            return Samples(*(np.concatenate([getattr(p, n) for p in parts]) for n in ("times", "carrier_angle", "values")))
+        if mean_edges is None:
+            return None
+        left = np.concatenate([p[0] for p in pieces])
+        width = np.concatenate([p[1] for p in pieces])
+        interval = np.clip(np.searchsorted(mean_edges, left + 0.5 * width) - 1, 0, mean_edges.size - 2)
+        totals = np.zeros((mean_edges.size - 1, self.output_count))
+        np.add.at(totals, interval, np.concatenate([p[2] for p in pieces]) * width[:, None])
+        centres = (mean_edges[1:] + mean_edges[:-1]) / 2
+        angles = angle0 + 2 * math.pi * profile.phase_at(centres) / self.gearset.geometry.ring_teeth
+        return Samples(t0 + centres, angles, totals / np.diff(mean_edges)[:, None])
+
+    def _profile_blocks(self, profile: PhaseProfile, scale: float) -> list[tuple[float, float, float]]:
+        """Blocks (start, end, mean sun speed) of at most BLOCK and SPREAD of carrier speed."""
+        spread = SPREAD / self._carrier_ratio * scale  # the same in mesh frequency (Hz)
+        starts, ends = profile.rates, profile.rates + profile.slopes * profile.widths
+        # Atoms: each piece cut into parts that respect both limits alone.
+        parts = np.maximum(np.ceil(profile.widths / BLOCK * (1 - BLOCK_TOLERANCE)), np.ceil(np.abs(ends - starts) / spread))
+        parts = np.maximum(parts, 1).astype(np.int64)
+        piece = np.repeat(np.arange(parts.size), parts)
+        index = np.arange(piece.size) - np.repeat(np.cumsum(parts) - parts, parts)
+        a = profile.knots[piece] + profile.widths[piece] * index / parts[piece]
+        b = profile.knots[piece] + profile.widths[piece] * (index + 1) / parts[piece]
+        b[np.cumsum(parts) - 1] = profile.knots[1:]  # piece ends exactly
+        fa = starts[piece] + profile.slopes[piece] * (a - profile.knots[piece])
+        fb = starts[piece] + profile.slopes[piece] * (b - profile.knots[piece])
+        low, high = np.minimum(fa, fb), np.maximum(fa, fb)
+        blocks, first, lo, hi = [], 0, low[0], high[0]
+        for i in range(1, a.size):  # greedy merge of consecutive atoms
+            l2, h2 = min(lo, low[i]), max(hi, high[i])
+            if b[i] - a[first] <= BLOCK * (1 + BLOCK_TOLERANCE) and h2 - l2 <= spread:
+                lo, hi = l2, h2
+                continue
+            blocks.append((first, i))
+            first, lo, hi = i, low[i], high[i]
+        blocks.append((first, a.size))
+        phases = profile.phase_at(np.append(a, b[-1]))
+        result = []
+        for i, j in blocks:
+            start, end = float(a[i]), float(b[j - 1])
+            result.append((start, end, float((phases[j] - phases[i]) / (scale * (end - start)))))
+        return result
+
+    def _block_plan(self, speed: float):
+        """(modal data, weights, nodes, exact) for a block at sun ``speed`` (rad/s); may refuse."""
+        if not self.exact_speed:
+            j, w = bracket(speed * self._carrier_ratio)
+            nodes = (j,) if w == 0 else (j, j + 1)
+            try:
+                return self._node_data(nodes), (np.ones(1) if w == 0 else np.array([1 - w, w])), nodes, False
+            except UnstableOperatingPoint:
+                pass  # a node is unstable: judge the speed itself (below)
+        return [self.dynamics(speed)], np.ones(1), (), True
+
+    def _seeded_tracks(self, data, exact: bool, x, speed: float, torque: float, lead: ModalTrack) -> list[ModalTrack]:
+        """Tracks on ``data`` at the clock of ``lead``, all in physical state ``x``."""
+        tracks = []
+        for d in data:
+            provider = self.dynamics if exact else (lambda s, d=d: d)
+            track = ModalTrack(self, provider, speed, torque, lead._phase_sum, lead._time_sum)
+            if exact:
+                track._dyn = d
+            track._segment, track._cycle = lead._segment, lead._cycle
+            track.set_physical_state(x)
+            tracks.append(track)
+        return tracks
+
     def step(self, duration: float, input_speed: float, input_torque: float) -> np.ndarray:
         """Advance by ``duration`` (s) and return the outputs at its end.
 
@@ -639,3 +813,10 @@ class Engine:
 def _check_inputs(speed, torque) -> None:
     require_input_speed(speed)
     require_finite("input_torque", torque)
+
+
+def _mix(weights, arrays):
+    """The blend sum(w_i * a_i) of the tracks' results."""
+    if len(arrays) == 1:
+        return arrays[0]
+    return weights[0] * arrays[0] + weights[1] * arrays[1]

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["NODE_SPACING", "BLOCK", "HOLD", "bracket"]
+__all__ = ["NODE_SPACING", "BLOCK", "HOLD", "SPREAD", "bracket"]
 
 #: Spacing of the interpolation nodes in carrier speed (rad/s).
 NODE_SPACING = 1.0
@@ -39,6 +39,9 @@ NODE_SPACING = 1.0
 BLOCK = 1e-3
 #: A speed held this long gets its exact decomposition (s).
 HOLD = 20e-3
+#: Widest range of carrier speed (rad/s) one block of a changing-speed call
+#: (:meth:`~.engine.Engine.advance_profile`) takes at its mean speed.
+SPREAD = 0.02
 # A block whose remainder is below this fraction of BLOCK ends now: computed
 # step ends (k*h) and block ends differ by round-off only.
 BLOCK_TOLERANCE = 1e-9

@@ -27,6 +27,7 @@ from ..config.checks import require_finite, require_input_speed, require_positiv
 from ..errors import InputError
 from .grid_outputs import grid_means, grid_points, uniform_grid
 from .modal import SpeedDynamics
+from .phase_profile import PhaseProfile
 
 __all__ = ["ModalTrack", "Samples"]
 
@@ -440,6 +441,63 @@ class ModalTrack:
             parts.carrier_angle.mean(keepdims=True),
             parts.values.mean(axis=0, keepdims=True),
         )
+
+    def advance_profile(self, profile: PhaseProfile, *, sample_times=None, mean_edges=None) -> Samples | None:
+        """Advance along a changing mesh frequency (:class:`PhaseProfile`) with these modal data.
+
+        The structural modal data stay the track's; only the mesh phase, and
+        so the switching instants, follow the profile exactly.  Inputs are
+        checked by the caller (:meth:`Engine.advance_profile`); the held
+        speed is left as it was.
+
+        Returns
+        -------
+        Samples or None
+            As :meth:`advance`; carrier angles follow the profile.
+        """
+        duration = profile.duration
+        times, segs, cycles, states = self._profile_events(profile)
+        result = None
+        if sample_times is not None:
+            values = self._point_values(sample_times, times, segs, states, duration)
+            result = Samples(self.time + sample_times, self._profile_angles(profile, sample_times), values)
+        elif mean_edges is not None:
+            centres = (mean_edges[1:] + mean_edges[:-1]) / 2
+            values = self._mean_values(mean_edges, times, segs, states, duration)
+            result = Samples(self.time + centres, self._profile_angles(profile, centres), values)
+        k = int(segs[-1])
+        self._z = np.exp(self._dyn.lam[k] * (duration - times[-1])) * states[-1]
+        self._segment, self._cycle = k, int(cycles[-1])
+        self._phase_sum = _compensated_add(self._phase_sum, profile.total)
+        self._time_sum = _compensated_add(self._time_sum, duration)
+        return result
+
+    def _profile_events(self, profile: PhaseProfile):
+        """:meth:`_events` along a profile: every segment start it reaches, crossed one by one."""
+        dyn, sched, torque = self._dyn, self.schedule, self._torque
+        S = sched.segments
+        phase0 = self.phase
+        flat = self._cycle * S + self._segment  # segments counted from cycle 0
+        count = int(math.ceil(profile.total)) * S + S + 1
+        following = flat + 1 + np.arange(count)
+        starts = following // S + sched.boundaries[following % S]
+        reached = starts <= phase0 + profile.total
+        following, starts = following[reached], starts[reached]
+        instants = profile.time_of(starts - phase0)
+        times = np.concatenate([[0.0], instants])
+        segs = np.concatenate([[self._segment], following % S]).astype(int)
+        cycs = np.concatenate([[self._cycle], following // S]).astype(int)
+        states = np.empty((times.size, self.state_size), complex)
+        z = states[0] = self._z
+        for e in range(1, times.size):
+            k = segs[e - 1]
+            z = dyn.trans[k] @ (np.exp(dyn.lam[k] * (times[e] - times[e - 1])) * z) + dyn.trans_offset[k] * torque
+            states[e] = z
+        return times, segs, cycs, states
+
+    def _profile_angles(self, profile: PhaseProfile, t: np.ndarray) -> np.ndarray:
+        phase = self.phase + profile.phase_at(t)
+        return 2 * math.pi * phase / self.gearset.geometry.ring_teeth
 
     def _angles(self, t: np.ndarray) -> np.ndarray:
         phase = self.phase + self._dyn.mesh_frequency * t

@@ -43,6 +43,8 @@ __all__ = [
 ]
 
 _CHUNK_SAMPLES = 8192
+# Runs of equal inputs shorter than this many samples are joined into one engine call.
+_SHORT_RUN = 8
 
 
 def record_length(
@@ -228,6 +230,7 @@ class _Run:
             exact_speed=exact_speed,
         )
         self.next_step = -self.pre  # first output step not yet integrated
+        self.exact_speed = exact_speed
         self.decimator = Decimator(self.filter, self.engine.output_count) if self.filter else None
         self.pending_angles: list[np.ndarray] = []
         self.initial_done = False
@@ -237,12 +240,42 @@ class _Run:
         return self.inputs.at(np.clip(steps, 0, self.total - 1) / self.fs)
 
     def _runs(self, steps: np.ndarray):
-        """Split consecutive output steps into runs of equal inputs."""
+        """Split consecutive output steps into runs: (first step, steps, speeds, torque).
+
+        A run of equal inputs has one speed.  Consecutive runs shorter than
+        _SHORT_RUN steps at one torque (a speed that changes at almost every
+        sample) are joined into one run with a speed per step, which the
+        engine integrates in one call (:meth:`Engine.advance_profile`);
+        with ``exact_speed`` every run keeps one speed.
+        """
         speed, torque = self._step_inputs(steps)
         change = np.nonzero((np.diff(speed) != 0) | (np.diff(torque) != 0))[0] + 1
         bounds = np.concatenate([[0], change, [steps.size]])
+        group = None  # (start, end) of short runs being joined
         for a, b in zip(bounds[:-1], bounds[1:]):
-            yield steps[a], b - a, float(speed[a]), float(torque[a])
+            joinable = not self.exact_speed and b - a < _SHORT_RUN
+            if group is not None and not (joinable and torque[a] == torque[group[0]]):
+                yield self._run(steps, speed, torque, *group)
+                group = None
+            if joinable:
+                group = (group[0] if group else a, b)
+            else:
+                yield self._run(steps, speed, torque, a, b)
+        if group is not None:
+            yield self._run(steps, speed, torque, *group)
+
+    def _run(self, steps, speed, torque, a: int, b: int):
+        speeds = speed[a:b]
+        if np.all(speeds == speeds[0]):
+            return steps[a], b - a, float(speeds[0]), float(torque[a])
+        return steps[a], b - a, np.array(speeds, dtype=float), float(torque[a])
+
+    def _advance(self, n_steps: int, s, q, **sampling):
+        """Advance ``n_steps`` output steps at speed ``s`` (one, or one per step) and torque ``q``."""
+        if np.ndim(s) == 0:
+            return self.engine.advance(n_steps / self.fs, s, q, **sampling)
+        knots = np.arange(n_steps + 1) / self.fs
+        return self.engine.advance_profile(knots, s, q, **sampling)
 
     def chunk(self, first: int, count: int):
         """Angles, channel values and inputs of output samples first..first+count-1."""
@@ -259,10 +292,13 @@ class _Run:
         for step0, n_steps, s, q in self._runs(steps):
             edges = np.arange(n_steps * L + 1) / (L * self.fs)
             start_angle = self.engine.carrier_angle
-            samples = self.engine.advance(n_steps / self.fs, s, q, mean_edges=edges)
+            samples = self._advance(n_steps, s, q, mean_edges=edges)
             blocks.append(samples.values)
-            step_offsets = np.arange(n_steps) / self.fs
-            angles.append(start_angle + carrier_speed(self.gearset, s) * step_offsets)
+            if np.ndim(s) == 0:
+                angles.append(start_angle + carrier_speed(self.gearset, s) * (np.arange(n_steps) / self.fs))
+            else:  # a speed per step: the angle at each step's start
+                turned = np.concatenate([[0.0], np.cumsum(carrier_speed(self.gearset, 1.0) * s[:-1] / self.fs)])
+                angles.append(start_angle + turned)
         self.next_step = last_step
         self.pending_angles.extend(angles)
         values = self.decimator.push(np.concatenate(blocks)) if blocks else np.zeros((0, self.engine.output_count))
@@ -288,7 +324,7 @@ class _Run:
         steps = np.arange(first - 1, first - 1 + count)
         for step0, n_steps, s, q in self._runs(steps):
             times = np.arange(1, n_steps + 1) / self.fs
-            samples = self.engine.advance(n_steps / self.fs, s, q, sample_times=times)
+            samples = self._advance(n_steps, s, q, sample_times=times)
             angles.append(samples.carrier_angle)
             values.append(samples.values)
         return np.concatenate(angles), np.concatenate(values)
