@@ -79,6 +79,9 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="run the model (library) and write a record (.csv or .npz)")
     config_option(p)
     run_options(p)
+    p.add_argument("--interpolate", choices=("hold", "linear"), default="hold",
+                   help="input file rows held until the next (default) or linear between rows "
+                        "(the speed ramps with the exact mesh phase)")
     p.add_argument("--exact-speed", action="store_true",
                    help="decompose the model at every distinct input speed (slow when it changes often) "
                         "instead of interpolating between speed nodes while it changes")
@@ -217,7 +220,10 @@ def _run_to_csv(args, runner, **extra) -> None:
     out = Path(args.out)
     record_format(out, "--out")  # an unknown extension is refused before the run
     gearset = load_config(args.config)
-    inputs = InputSchedule.from_csv(args.input_file, gearset) if args.input_file else None
+    interpolation = getattr(args, "interpolate", "hold")
+    if interpolation != "hold" and not args.input_file:
+        raise InputError("--interpolate linear needs an --input-file")
+    inputs = InputSchedule.from_csv(args.input_file, gearset, interpolation) if args.input_file else None
     options = dict(
         duration=args.duration,
         revolutions=args.revolutions,
@@ -240,6 +246,7 @@ def _run_to_csv(args, runner, **extra) -> None:
         frame_size=extra.get("frame_size", 1),
         communication_step=extra.get("step"),
         exact_speed=extra.get("exact_speed", False),
+        input_interpolation=interpolation,
     )
     chunks = runner(gearset, coupling=args.coupling, antialias=antialias, progress=True, **options, **extra)
     rows = write_record(out, chunks, metadata, option="--out")

@@ -61,6 +61,27 @@ def test_simulate_with_input_file(capsys, tmp_path):
     assert code == 0 and len(record.read_text().splitlines()) == 1 + 500
 
 
+def test_simulate_interpolates_the_input_file_linearly(capsys, tmp_path):
+    import numpy as np
+
+    from planetfmu.runs.record_io import read_record
+
+    inputs = tmp_path / "in.csv"
+    inputs.write_text("time,input_speed,input_torque\n0,200,150\n0.01,201,150\n")
+    record = tmp_path / "run.npz"
+    code, _, _ = run(capsys, "simulate", "--duration", "0.01", "--input-file", str(inputs), "--interpolate", "linear",
+                     "--exact-speed", "--out", str(record))
+    assert code == 0
+    loaded = read_record(record)
+    assert loaded.metadata["input_interpolation"] == "linear" and loaded.metadata["exact_speed"] is True
+    from planetfmu.config import GearSet
+    from planetfmu.dynamics.kinematics import carrier_speed
+
+    t = loaded.columns["time"]  # the speed ramps 200 -> 201 rad/s: the angle is its exact integral
+    exact = carrier_speed(GearSet(), 1.0) * (200 * t + 50 * t**2)
+    assert np.max(np.abs(loaded.columns["carrier_angle"] - exact)) < 1e-12 * exact[-1]
+
+
 @pytest.mark.parametrize(
     "args, fragment",
     [
@@ -70,6 +91,8 @@ def test_simulate_with_input_file(capsys, tmp_path):
         (["simulate", "--coupling", "both", "--out", "x.csv"], "invalid choice"),
         (["simulate", "--sample-rate", "fast", "--out", "x.csv"], "invalid float value"),
         (["simulate", "--input-file", "missing.csv", "--out", "x.csv"], "cannot read input file"),
+        (["simulate", "--interpolate", "linear", "--out", "x.csv"], "--interpolate linear needs an --input-file"),
+        (["simulate", "--interpolate", "cubic", "--out", "x.csv"], "invalid choice"),
         (["simulate", "--out", "no/such/folder/x.csv"], "does not exist"),
         (["info", "--config", "missing.toml"], "cannot read config file"),
         (["sidebands", "missing.csv"], "cannot read"),

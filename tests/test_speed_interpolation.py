@@ -242,3 +242,27 @@ def test_a_profile_through_an_unstable_speed_is_refused_before_anything_changes(
     with pytest.raises(InputError, match="unstable"):
         engine.advance_profile([0.0, 1e-3, 2e-3], [SPEED, unstable], TORQUE)
     assert engine.get_state() == before
+
+
+# ----- input schedules interpolated linearly (--interpolate linear) ------------------------------------
+def test_a_linear_schedule_turns_the_carrier_by_the_exact_integral():
+    from planetfmu.dynamics.kinematics import carrier_speed
+
+    schedule = pf.InputSchedule(np.array([0.0, 0.02]), np.array([0.5 * SPEED, 0.6 * SPEED]), np.full(2, TORQUE), "linear")
+    record = pf.simulate(GEARSET, duration=0.02, inputs=schedule, antialias=False)
+    t = record.time
+    acceleration = 0.1 * SPEED / 0.02  # rad/s^2 of sun speed
+    exact = carrier_speed(GEARSET, 1.0) * (0.5 * SPEED * t + 0.5 * acceleration * t**2)
+    assert np.max(np.abs(record.carrier_angle - exact)) < 1e-12 * exact[-1]
+    # The recorded speed is the schedule's, linear between the rows.
+    assert np.allclose(record.input_speed, 0.5 * SPEED + acceleration * t, rtol=1e-14, atol=0)
+
+
+def test_linear_interpolation_is_checked_and_the_fmu_masters_refuse_it():
+    with pytest.raises(InputError, match="interpolation must be one of hold, linear"):
+        pf.InputSchedule(np.array([0.0]), np.array([SPEED]), np.array([TORQUE]), "cubic")
+    linear = pf.InputSchedule(np.array([0.0, 0.01]), np.array([SPEED, 0.9 * SPEED]), np.full(2, TORQUE), "linear")
+    from planetfmu.runs.batch import prepare_run
+
+    with pytest.raises(InputError, match="interpolation 'linear'.*FMUs cannot take"):
+        prepare_run(GEARSET, duration=0.01, revolutions=None, sample_rate=50e3, coupling="paper", inputs=linear, chunk_samples=100)

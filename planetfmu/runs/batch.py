@@ -97,8 +97,12 @@ def prepare_run(
     coupling: str,
     inputs: InputSchedule | None,
     chunk_samples: int,
+    linear_inputs: bool = False,
 ) -> tuple[InputSchedule, int, float]:
     """Check the options every runner shares; returns (inputs, samples K, fs in Hz).
+
+    ``linear_inputs``: the runner can ramp the speed within a step (the
+    library can, the FMUs cannot).
 
     Raises
     ------
@@ -113,6 +117,11 @@ def prepare_run(
     if problems:
         raise InputError("; ".join(problems))
     inputs = inputs or InputSchedule.from_gearset(gearset)
+    if inputs.interpolation != "hold" and not linear_inputs:
+        raise InputError(
+            "inputs with interpolation 'linear' need a speed ramp within each step, which the FMUs cannot take "
+            "(pythonfmu refuses FMI input derivatives; docs/fmu.md): give interpolation 'hold', or run the library"
+        )
     total = record_length(gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, inputs=inputs)
     return inputs, total, float(sample_rate)
 
@@ -188,7 +197,7 @@ def iter_simulation(
         raise InputError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
     inputs, total, sample_rate = prepare_run(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
-        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
+        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples, linear_inputs=True,
     )
     runner = _Run(gearset, inputs, sample_rate, antialias, start, total, exact_speed)
     with sample_progress(total, "simulate", progress) as bar:
@@ -249,6 +258,9 @@ class _Run:
         with ``exact_speed`` every run keeps one speed.
         """
         speed, torque = self._step_inputs(steps)
+        if self.inputs.interpolation == "linear":
+            yield from self._ramps(steps, speed, torque)
+            return
         change = np.nonzero((np.diff(speed) != 0) | (np.diff(torque) != 0))[0] + 1
         bounds = np.concatenate([[0], change, [steps.size]])
         group = None  # (start, end) of short runs being joined
@@ -267,15 +279,27 @@ class _Run:
     def _run(self, steps, speed, torque, a: int, b: int):
         speeds = speed[a:b]
         if np.all(speeds == speeds[0]):
-            return steps[a], b - a, float(speeds[0]), float(torque[a])
-        return steps[a], b - a, np.array(speeds, dtype=float), float(torque[a])
+            return steps[a], b - a, float(speeds[0]), float(torque[a]), None
+        return steps[a], b - a, np.array(speeds, dtype=float), float(torque[a]), None
 
-    def _advance(self, n_steps: int, s, q, **sampling):
-        """Advance ``n_steps`` output steps at speed ``s`` (one, or one per step) and torque ``q``."""
+    def _ramps(self, steps, speed, torque):
+        """Runs of a linear schedule: the speed ramps within each step, the torque is held per step."""
+        ends, _ = self._step_inputs(steps + 1)
+        slopes = (ends - speed) * self.fs
+        change = np.nonzero(np.diff(torque) != 0)[0] + 1
+        bounds = np.concatenate([[0], change, [steps.size]])
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            if np.all(slopes[a:b] == 0) and np.all(speed[a:b] == speed[a]):
+                yield steps[a], b - a, float(speed[a]), float(torque[a]), None
+            else:
+                yield steps[a], b - a, np.array(speed[a:b]), float(torque[a]), np.array(slopes[a:b])
+
+    def _advance(self, n_steps: int, s, q, slopes=None, **sampling):
+        """Advance ``n_steps`` output steps at speed ``s`` (one, or one per step, ramping by ``slopes``)."""
         if np.ndim(s) == 0:
             return self.engine.advance(n_steps / self.fs, s, q, **sampling)
         knots = np.arange(n_steps + 1) / self.fs
-        return self.engine.advance_profile(knots, s, q, **sampling)
+        return self.engine.advance_profile(knots, s, q, slopes=slopes, **sampling)
 
     def chunk(self, first: int, count: int):
         """Angles, channel values and inputs of output samples first..first+count-1."""
@@ -289,15 +313,16 @@ class _Run:
         last_step = first + count + self.pre - 1
         steps = np.arange(self.next_step, last_step)
         blocks, angles = [], []
-        for step0, n_steps, s, q in self._runs(steps):
+        for step0, n_steps, s, q, slopes in self._runs(steps):
             edges = np.arange(n_steps * L + 1) / (L * self.fs)
             start_angle = self.engine.carrier_angle
-            samples = self._advance(n_steps, s, q, mean_edges=edges)
+            samples = self._advance(n_steps, s, q, slopes, mean_edges=edges)
             blocks.append(samples.values)
             if np.ndim(s) == 0:
                 angles.append(start_angle + carrier_speed(self.gearset, s) * (np.arange(n_steps) / self.fs))
-            else:  # a speed per step: the angle at each step's start
-                turned = np.concatenate([[0.0], np.cumsum(carrier_speed(self.gearset, 1.0) * s[:-1] / self.fs)])
+            else:  # a speed per step (and a ramp within it): the angle at each step's start
+                per_step = s / self.fs + (0.0 if slopes is None else 0.5 * slopes / self.fs**2)
+                turned = np.concatenate([[0.0], np.cumsum(carrier_speed(self.gearset, 1.0) * per_step[:-1])])
                 angles.append(start_angle + turned)
         self.next_step = last_step
         self.pending_angles.extend(angles)
@@ -322,9 +347,9 @@ class _Run:
                 return np.concatenate(angles), np.concatenate(values)
         # Sample k is the end of step k-1.
         steps = np.arange(first - 1, first - 1 + count)
-        for step0, n_steps, s, q in self._runs(steps):
+        for step0, n_steps, s, q, slopes in self._runs(steps):
             times = np.arange(1, n_steps + 1) / self.fs
-            samples = self._advance(n_steps, s, q, sample_times=times)
+            samples = self._advance(n_steps, s, q, slopes, sample_times=times)
             angles.append(samples.carrier_angle)
             values.append(samples.values)
         return np.concatenate(angles), np.concatenate(values)

@@ -23,31 +23,42 @@ from ..config import GearSet
 from ..config.checks import require_finite
 from ..errors import InputError
 
-__all__ = ["InputSchedule", "INPUT_COLUMNS"]
+__all__ = ["InputSchedule", "INPUT_COLUMNS", "INTERPOLATIONS"]
 
 INPUT_COLUMNS = ("input_speed", "input_torque")
+INTERPOLATIONS = ("hold", "linear")
 _ROUND_OFF = 1e-12  # relative: instants this close before a row's time take that row
 
 
 @dataclass(frozen=True, eq=False)
 class InputSchedule:
-    """Piecewise-constant sun speed and torque.
+    """Sun speed and torque over time: held from each row on, or linear between rows.
 
     Attributes
     ----------
     times : ndarray (R,)
         Strictly increasing instants (s).
     input_speed : ndarray (R,)
-        Sun speed from each instant on (rad/s), >= 0.
+        Sun speed at each instant (rad/s), >= 0.
     input_torque : ndarray (R,)
-        Sun torque from each instant on (N*m).
+        Sun torque at each instant (N*m).
+    interpolation : {"hold", "linear"}
+        "hold" (default): each row's values apply until the next row.
+        "linear": values vary linearly between rows (held before the first
+        and after the last); a run then ramps the speed within each sample
+        interval with the exact mesh phase, and holds the torque sampled at
+        each output instant.  Only the library runs take it: FMUs hold their
+        inputs over each step (docs/fmu.md).
     """
 
     times: np.ndarray
     input_speed: np.ndarray
     input_torque: np.ndarray
+    interpolation: str = "hold"
 
     def __post_init__(self):
+        if self.interpolation not in INTERPOLATIONS:
+            raise InputError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {self.interpolation!r}")
         t = np.asarray(self.times, dtype=float)
         speed = np.asarray(self.input_speed, dtype=float)
         torque = np.asarray(self.input_torque, dtype=float)
@@ -103,11 +114,11 @@ class InputSchedule:
         return cls.constant(gearset.operation.input_speed, gearset.operation.input_torque)
 
     @classmethod
-    def from_csv(cls, path: str | Path, defaults: GearSet | None = None) -> "InputSchedule":
+    def from_csv(cls, path: str | Path, defaults: GearSet | None = None, interpolation: str = "hold") -> "InputSchedule":
         """Read ``time`` then ``input_speed`` and/or ``input_torque`` columns.
 
         A missing input column takes the operating point of ``defaults``
-        (the paper's Table 1 when None).
+        (the paper's Table 1 when None); ``interpolation`` as the attribute.
 
         Raises
         ------
@@ -146,7 +157,7 @@ class InputSchedule:
         speed = columns.get("input_speed", np.full(n, defaults.operation.input_speed))
         torque = columns.get("input_torque", np.full(n, defaults.operation.input_torque))
         try:
-            return cls(columns["time"], speed, torque)
+            return cls(columns["time"], speed, torque, interpolation)
         except InputError as error:
             raise InputError(f"input file {str(path)!r}: {error}") from None
 
@@ -159,6 +170,8 @@ class InputSchedule:
         previous row's inputs for a whole step.
         """
         t = np.asarray(times, dtype=float)
+        if self.interpolation == "linear":
+            return np.interp(t, self.times, self.input_speed), np.interp(t, self.times, self.input_torque)
         index = np.searchsorted(self.times, t + _ROUND_OFF * np.abs(t), side="right") - 1
         index = np.clip(index, 0, self.times.size - 1)
         return self.input_speed[index], self.input_torque[index]

@@ -104,6 +104,7 @@ def record_metadata(
     frame_size: int = 1,
     communication_step: float | None = None,
     exact_speed: bool = False,
+    input_interpolation: str = "hold",
 ) -> dict[str, Any]:
     """The run's description stored in an ``.npz`` record (JSON-serialisable).
 
@@ -133,6 +134,8 @@ def record_metadata(
     exact_speed : bool
         The run decomposed the model at every distinct speed instead of
         interpolating while the speed changed.
+    input_interpolation : {"hold", "linear"}
+        How the input file's rows were interpolated.
 
     The writer adds ``samples`` (K), ``duration_s`` (K / fs, s), ``columns``
     and ``units``.
@@ -155,6 +158,7 @@ def record_metadata(
         "frame_size": int(frame_size),
         "communication_step_s": None if communication_step is None else float(communication_step),
         "exact_speed": bool(exact_speed),
+        "input_interpolation": input_interpolation,
     }
 
 
