@@ -13,7 +13,9 @@ paper's gear set at 50 kHz through :func:`planetfmu.simulate`:
    distinct speed) on a short span of ramp 2, scaled per simulated second,
    and the errors of ramps 2 and 3 against it (ramp 3 over 4 ms).
 
-each with anti-aliased acquisition (the default) and with point values.
+each with anti-aliased acquisition (the default) and with point values; then
+ramp 2 against constant speed through the FMU chain (fmpy master, 50-sample
+frames at a 1 ms step), unless ``--no-fmus``.
 The last line is JSON: the wall times, real-time factors (simulated seconds
 per wall second), the ratios of each ramp to the constant-speed run, and the
 interpolated ramp's error against the exact path (relative RMS of the signal).
@@ -51,6 +53,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds per run (default 1)")
     parser.add_argument("--exact-span", type=float, default=0.05, help="simulated seconds of the exact path (default 0.05)")
     parser.add_argument("--repeats", type=int, default=2, help="timed repetitions, best kept (default 2)")
+    parser.add_argument("--no-fmus", action="store_true", help="skip the FMU chain (K = 50 frames at 1 ms)")
     args = parser.parse_args()
     gearset = GearSet()
     D = args.duration
@@ -88,6 +91,26 @@ def main() -> None:
         result[f"{mode}_per_sample_error"] = float(
             np.sqrt(np.mean((fast.signal - exact.signal) ** 2) / np.mean(exact.signal**2))
         )
+    if not args.no_fmus:
+        # The same through the FMU chain at a 1 ms step with 50-sample frames (how a motor FMU's speed arrives).
+        import tempfile
+
+        from planetfmu.masters import cosimulate
+
+        fmu_dir = tempfile.mkdtemp(prefix="planetfmu_bench_")
+        span = min(D, 0.3)
+        cosimulate(gearset, fmu_dir=fmu_dir, duration=0.002, frame_size=50, step=1e-3)  # build once
+        for antialias in (True, False):
+            mode = "antialias" if antialias else "point"
+            walls = {
+                name: best_of(args.repeats, lambda: cosimulate(
+                    gearset, fmu_dir=fmu_dir, duration=span, frame_size=50, step=1e-3, antialias=antialias, inputs=inputs
+                ))
+                for name, inputs in (("constant", None), ("ramp_1ms", ramp(gearset, span, 1e-3)))
+            }
+            result[f"fmu_k50_{mode}_constant_ms_per_step"] = round(walls["constant"] / span, 2)
+            result[f"fmu_k50_{mode}_ramp_ms_per_step"] = round(walls["ramp_1ms"] / span, 2)
+            result[f"fmu_k50_{mode}_ramp_cost_vs_constant"] = round(walls["ramp_1ms"] / walls["constant"], 2)
     for key, value in result.items():
         print(f"{key:44s} {value}")
     print(json.dumps(result))

@@ -42,3 +42,10 @@ def test_engine_benchmark_runs_and_bdf_agrees():
 def test_benchmark_runs(script, options):
     figures = run_benchmark(script, *options)
     assert figures and all(isinstance(value, (int, float, str)) for value in figures.values())
+
+
+def test_speed_change_benchmark_runs_and_the_interpolation_holds_its_bound():
+    figures = run_benchmark("speed_change.py", "--duration", "0.01", "--exact-span", "0.004", "--repeats", "1")
+    errors = [value for key, value in figures.items() if key.endswith("_error")]
+    assert len(errors) == 4 and max(errors) < 1e-6  # docs/time.md, section 7
+    assert figures["fmu_k50_antialias_ramp_cost_vs_constant"] > 0
