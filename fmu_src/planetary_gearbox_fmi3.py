@@ -8,7 +8,9 @@ Built with a frame size K > 1, each vibration channel and carrier_angle_frame
 is one Float64 array of K samples (delayed by acquisition_delay_samples with
 antialias) beside the undelayed carrier_angle, carrier_speed, mesh_frequency.
 pythonfmu3 0.3.4 never hands the slave fmi3EnterInitializationMode's
-startTime, so the stream takes its clock from the first fmi3DoStep.
+startTime, so the stream takes its clock from the first fmi3DoStep.  The
+logic is the library's GearboxSlave (shared with planetary_gearbox.py); this
+class registers the variables, keeps the clock and writes the arrays.
 """
 
 import importlib
@@ -20,20 +22,17 @@ from pythonfmu3.enums import Fmi3Status
 LIBRARY = "planetfmu"  # the build replaces this with the bundled copy's unique name
 fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 fmi3 = importlib.import_module(LIBRARY + ".fmi.fmi3")
-streaming = importlib.import_module(LIBRARY + ".runs.stream")
-errors = importlib.import_module(LIBRARY + ".errors")
-kinematics = importlib.import_module(LIBRARY + ".dynamics.kinematics")
+slaves = importlib.import_module(LIBRARY + ".fmi.slaves")  # the logic both FMI versions share
 np = importlib.import_module("numpy")
 
-NOT_INITIALISED = (
-    "the instance has no initialised state to step from (it was not initialised, was terminated, "
-    "or a state saved before fmi3ExitInitializationMode or after fmi3Terminate was restored); "
-    "restore a state saved in step mode"
-)
+NOT_INITIALISED = slaves.not_initialised("PlanetaryGearbox", "fmi3")
 
 
 @fmi3.survive_hook_errors  # pythonfmu3 0.3.4 double-releases a slave whose hook raised
-class PlanetaryGearbox(Fmi3Slave):
+class PlanetaryGearbox(slaves.GearboxSlave, Fmi3Slave):
+    FMI = "fmi3"
+    ERROR = Fmi3Status.error
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.author = "planetfmu"
@@ -44,7 +43,8 @@ class PlanetaryGearbox(Fmi3Slave):
         fmi3.register(self, variables, pythonfmu3)  # `time` included
         self._channels = fmi.output_names(self._base.geometry.planets)  # the engine's channels, in its order
         self._stream = None
-        self._clock_set = False  # the stream's clock taken from the first step (pythonfmu3 drops startTime)
+        self._start_time = 0.0  # relabelled at the first step (pythonfmu3 drops startTime)
+        self._clock_set = False  # the stream's clock taken from the first step
 
     def exit_initialization_mode(self):
         self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque)
@@ -61,65 +61,27 @@ class PlanetaryGearbox(Fmi3Slave):
                 self.__dict__[name] = np.full(K, value)
             self.carrier_angle_frame = np.full(K, out.carrier_angle)
 
-    def _new_stream(self, parameters, input_speed, input_torque):
-        try:
-            gearset = fmi.gearset_from_parameters(parameters, self._base)
-            return streaming.GearboxStream(
-                gearset,
-                antialias=parameters["antialias"],
-                exact_speed=parameters["exact_speed"],
-                input_speed=input_speed,
-                input_torque=input_torque,
-                frame_size=self._frame_size,
-            )
-        except (errors.ConfigError, errors.InputError) as error:
-            self.log(f"PlanetaryGearbox: {fmi.fmu_message(error)}", Fmi3Status.error)
-            raise
-
-    def terminate(self):
-        self._stream = None
-
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
         state["_clock_set"] = self._clock_set
-        state["_stream"] = None if self._stream is None else self._stream.get_state()
         return state
 
     def _set_fmu_state(self, state):
         state = dict(state)
-        saved = state.pop("_stream", None)
         clock_set = bool(state.pop("_clock_set", True))
-        stream = None
-        if saved is not None:
-            # Rebuild from the saved parameters and engine inputs (the input
-            # variables may hold a value a refused step did not take) before
-            # anything changes.
-            parameters = {s.name: state[s.name] for s in self._specs if s.causality == "parameter"}
-            try:
-                stream = self._new_stream(parameters, *streaming.GearboxStream.saved_inputs(saved))
-                stream.set_state(saved)
-            except errors.InputError as error:
-                self.log(f"PlanetaryGearbox: cannot restore the FMU state: {error}", Fmi3Status.error)
-                raise
         super()._set_fmu_state(state)
-        self._stream = stream
         self._clock_set = clock_set
 
-    def do_step(self, current_time, step_size):
-        where = f"PlanetaryGearbox at t = {current_time!r} s"
-        if self._stream is None:
-            self.log(f"{where}: {NOT_INITIALISED}", Fmi3Status.error)
-            return False
-        if not self._clock_set:
-            self._start_clock(current_time)
-        try:
-            out = self._stream.step(step_size, self.input_speed, self.input_torque, at=current_time)
-        except errors.InputError as error:
-            self.log(f"{where}: {fmi.fmu_message(error)}", Fmi3Status.error)
-            return False
+    def _before_step(self, current_time):
+        """The first step puts the stream's initial state at ``current_time`` (a finite number): only relabels time."""
+        if not self._clock_set and current_time == current_time and abs(current_time) != float("inf"):
+            state = self._stream.get_state()
+            state["time"] = float(current_time)
+            self._stream.set_state(state)
+
+    def _publish(self, out):
         self._clock_set = True
         self.time = self._stream.time
-        self._publish_scalars(out)
         if self._frame_size == 1:
             self.__dict__.update(zip(self._channels, out.values.tolist()))
         else:
@@ -127,16 +89,3 @@ class PlanetaryGearbox(Fmi3Slave):
             for c, name in enumerate(self._channels):
                 self.__dict__[name] = values[c].copy()
             self.carrier_angle_frame = np.array(out.carrier_angle_frame, dtype=float)
-        return True
-
-    def _start_clock(self, current_time):
-        """Put the stream's initial state at ``current_time`` (a finite number), which only relabels time."""
-        if current_time == current_time and abs(current_time) != float("inf"):
-            state = self._stream.get_state()
-            state["time"] = float(current_time)
-            self._stream.set_state(state)
-
-    def _publish_scalars(self, out):
-        self.carrier_angle = out.carrier_angle
-        self.carrier_speed = out.carrier_speed
-        self.mesh_frequency = kinematics.mesh_frequency(self._stream.gearset, out.carrier_speed)

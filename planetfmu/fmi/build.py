@@ -62,12 +62,19 @@ def _fmu_source_dir() -> Path:
     return Path(list(spec.submodule_search_locations)[0])
 
 
-def _digest(name: str, script: str, config: str, frame_size: int = 1) -> str:
-    import pythonfmu
+def _digest(name: str, script: str, config: str, frame_size: int = 1, tool: tuple[str, ...] | None = None) -> str:
+    """The build tag: a digest of the FMU's name, script, gear set, frame size, bundled sources and ``tool``.
 
+    ``tool``: what identifies the builder (default pythonfmu's version; the
+    FMI 3 build passes "fmi3" and pythonfmu3's).
+    """
+    if tool is None:
+        import pythonfmu
+
+        tool = (pythonfmu.__version__,)
     library = Path(__file__).resolve().parent.parent
     h = hashlib.sha256()
-    for part in (name, script, config, pythonfmu.__version__, f"frame_size={frame_size}"):
+    for part in (name, script, config, *tool, f"frame_size={frame_size}"):
         h.update(part.encode())
     for relative in _bundled_sources():
         h.update(str(relative).encode())
@@ -111,19 +118,49 @@ def _build_one(
 
     gearset = gearset_from_dict(json.loads(gearset_json))
     declared = declarations(name, gearset, frame_size)  # also checks frame_size
+
+    def build(script: Path, project_files: list[Path], staging: Path) -> Path:
+        capabilities = declared.capabilities if declared else dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+        built = staging / f"{name}.fmu"
+        FmuBuilder.build_FMU(script, dest=built, project_files=project_files, **capabilities)
+        if declared is not None:
+            _complete_description(built, declared, structured=frame_size > 1)
+        return built
+
+    return _bundled_build(name, script_path, gearset_json, out_dir, force, frame_size, build)
+
+
+def _bundled_build(
+    name: str, script_path: Path, gearset_json: str, out_dir: Path, force: bool, frame_size: int, build,
+    fmi_version: int = 2, tool: tuple[str, ...] | None = None,
+) -> tuple[Path, bool]:
+    """Build ``name``'s FMU from ``script_path`` with a private copy of the library, unless it is up to date.
+
+    The one bundling of both FMI versions: the tag (:func:`_digest`, with
+    ``tool``) names the bundled package ``planetfmu_<name>[_fmi3]_<tag>`` and
+    the slave module ``<script>_<tag>``; an FMU at the target
+    (:func:`.variables.fmu_file_name`) whose module has that name is kept
+    unless ``force``.  Otherwise the script (its LIBRARY line pointed at the
+    package), the library copy, the gear set and the frame size are staged in
+    a temporary folder, ``build(script, project_files, staging)`` runs the
+    tool's builder there and completes the description, and only the finished
+    FMU it returns is moved to the target.  Returns (path, rebuilt).
+    """
     script = script_path.read_text(encoding="utf-8")
-    tag = _digest(name, script, gearset_json, frame_size)
-    package = f"planetfmu_{name.lower()}_{tag}"
+    tag = _digest(name, script, gearset_json, frame_size, tool)
+    version = "" if fmi_version == 2 else f"_fmi{fmi_version}"
+    package = f"planetfmu_{name.lower()}{version}_{tag}"
     module = f"{script_path.stem}_{tag}"
-    target = out_dir / fmu_file_name(name, frame_size)
+    target = out_dir / fmu_file_name(name, frame_size, fmi_version=fmi_version)
     if not force and target.exists() and _bundled_module(target) == module:
         return target, False
     if not _LIBRARY_LINE.search(script):
         raise InputError(f"{script_path} lacks its LIBRARY line")
-    with tempfile.TemporaryDirectory(prefix="planetfmu_build_") as staging:
+    prefix = "planetfmu_build_" if fmi_version == 2 else f"planetfmu_build{fmi_version}_"
+    with tempfile.TemporaryDirectory(prefix=prefix) as staging:
         staging = Path(staging)
-        script_path = staging / f"{module}.py"
-        script_path.write_text(_LIBRARY_LINE.sub(f'LIBRARY = "{package}"', script), encoding="utf-8")
+        staged_script = staging / f"{module}.py"
+        staged_script.write_text(_LIBRARY_LINE.sub(f'LIBRARY = "{package}"', script), encoding="utf-8")
         library = staging / package
         library.mkdir()
         source = Path(__file__).resolve().parent.parent
@@ -135,11 +172,7 @@ def _build_one(
         frames = staging / FRAME_FILE
         frames.write_text(f"{frame_size}\n", encoding="utf-8")
         out_dir.mkdir(parents=True, exist_ok=True)
-        capabilities = declared.capabilities if declared else dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
-        built = staging / f"{name}.fmu"
-        FmuBuilder.build_FMU(script_path, dest=built, project_files=[library, config, frames], **capabilities)
-        if declared is not None:
-            _complete_description(built, declared, structured=frame_size > 1)
+        built = build(staged_script, [library, config, frames], staging)
         shutil.move(str(built), str(target))  # only a complete FMU reaches out_dir
     return target, True
 
@@ -168,9 +201,7 @@ def _complete_description(fmu: Path, declared: FmuDeclarations, structured: bool
         If the built variables are not the declared ones (the slave
         registered other variables than :mod:`.variables` lists).
     """
-    with zipfile.ZipFile(fmu) as archive:
-        entries = [(info, archive.read(info.filename)) for info in archive.infolist()]
-    root = ET.fromstring(next(data for info, data in entries if info.filename == "modelDescription.xml"))
+    entries, root = _read_description(fmu)
     specs = {spec.name: spec for spec in declared.variables}
     variables = root.find("ModelVariables")
     built = [element.get("name") for element in variables]
@@ -192,18 +223,7 @@ def _complete_description(fmu: Path, declared: FmuDeclarations, structured: bool
                 typed.set(key, _number(getattr(spec, key)))
         if typed.get("start") is not None and spec.type == "Real":
             typed.set("start", _number(spec.start))
-    units = ET.Element("UnitDefinitions")
-    for unit in sorted(set(used_units), key=list(UNITS).index):
-        unit_element = ET.SubElement(units, "Unit", name=unit)
-        ET.SubElement(unit_element, "BaseUnit", {key: str(UNITS[unit][key]) for key in _BASE_UNITS if key in UNITS[unit]})
-        for display, (base, factor) in DISPLAY_UNITS.items():
-            if base == unit:
-                ET.SubElement(unit_element, "DisplayUnit", name=display, factor=_number(factor))
-    experiment = ET.Element("DefaultExperiment", {key: _number(value) for key, value in declared.default_experiment.items()})
-    for old in root.findall("UnitDefinitions") + root.findall("DefaultExperiment"):
-        root.remove(old)
-    _insert(root, units)
-    _insert(root, experiment)
+    _set_units_and_experiment(root, used_units, declared.default_experiment, _ORDER)
     # Calculated outputs are initial unknowns (FMI 2.0, 2.2.8): list them, in index order.
     structure = root.find("ModelStructure")
     for old in structure.findall("InitialUnknowns"):
@@ -215,21 +235,53 @@ def _complete_description(fmu: Path, declared: FmuDeclarations, structured: bool
             ET.SubElement(unknowns, "Unknown", index=str(index))
     if not len(unknowns):
         structure.remove(unknowns)
+    _write_description(fmu, entries, root)
+
+
+def _read_description(fmu: Path) -> tuple[list, ET.Element]:
+    """Every archive entry of ``fmu`` (info, bytes) and its parsed modelDescription.xml."""
+    with zipfile.ZipFile(fmu) as archive:
+        entries = [(info, archive.read(info.filename)) for info in archive.infolist()]
+    return entries, ET.fromstring(next(data for info, data in entries if info.filename == "modelDescription.xml"))
+
+
+def _write_description(fmu: Path, entries: list, root: ET.Element, compression: int = zipfile.ZIP_STORED) -> None:
+    """Rewrite ``fmu`` with ``entries`` and ``root`` (indented) as its modelDescription.xml, atomically."""
     ET.indent(root)
     text = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     rewritten = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(rewritten, "w") as archive:
+    with zipfile.ZipFile(rewritten, "w", compression) as archive:
         for info, data in entries:
             archive.writestr(info, text if info.filename == "modelDescription.xml" else data)
     rewritten.replace(fmu)
 
 
-def _insert(root: ET.Element, element: ET.Element) -> None:
-    """Insert ``element`` among ``root``'s children at its place in the FMI schema's order."""
-    rank = _ORDER.index(element.tag)
+def _set_units_and_experiment(root: ET.Element, used_units: list[str], default_experiment: dict, order) -> None:
+    """Replace ``root``'s UnitDefinitions (of ``used_units``, with display units) and DefaultExperiment.
+
+    ``order``: the children of ``<fmiModelDescription>`` in the order of the
+    FMI version's schema, where the two are inserted.
+    """
+    units = ET.Element("UnitDefinitions")
+    for unit in sorted(set(used_units), key=list(UNITS).index):
+        unit_element = ET.SubElement(units, "Unit", name=unit)
+        ET.SubElement(unit_element, "BaseUnit", {key: str(UNITS[unit][key]) for key in _BASE_UNITS if key in UNITS[unit]})
+        for display, (base, factor) in DISPLAY_UNITS.items():
+            if base == unit:
+                ET.SubElement(unit_element, "DisplayUnit", name=display, factor=_number(factor))
+    experiment = ET.Element("DefaultExperiment", {key: _number(value) for key, value in default_experiment.items()})
+    for old in root.findall("UnitDefinitions") + root.findall("DefaultExperiment"):
+        root.remove(old)
+    _insert(root, units, order)
+    _insert(root, experiment, order)
+
+
+def _insert(root: ET.Element, element: ET.Element, order=_ORDER) -> None:
+    """Insert ``element`` among ``root``'s children at its place in the FMI schema's ``order``."""
+    rank = order.index(element.tag)
     position = len(root)
     for i, child in enumerate(root):
-        if child.tag in _ORDER and _ORDER.index(child.tag) > rank:
+        if child.tag in order and order.index(child.tag) > rank:
             position = i
             break
     root.insert(position, element)
@@ -259,13 +311,16 @@ def build_fmus(
     ConfigError
         If ``frame_size`` is not an integer >= 1.
     """
+    return _build_pair(gearset, out_dir, force, frame_size, FMU_SCRIPTS, _build_one)
+
+
+def _build_pair(gearset, out_dir, force: bool, frame_size: int, scripts: dict, build_one) -> BuiltFmus:
+    """Build the gearbox, then the sensor, from ``scripts`` (name -> slave script) with ``build_one``."""
     gearset = gearset or GearSet()
     out_dir = Path(out_dir)
     gearset_json = config_json(gearset)
     sources = _fmu_source_dir()
-    gearbox, new_gearbox = _build_one(
-        "PlanetaryGearbox", sources / FMU_SCRIPTS["PlanetaryGearbox"], gearset_json, out_dir, force, frame_size
-    )
-    sensor, new_sensor = _build_one("RingSensor", sources / FMU_SCRIPTS["RingSensor"], gearset_json, out_dir, force, frame_size)
-    rebuilt = tuple(path.stem for path, new in ((gearbox, new_gearbox), (sensor, new_sensor)) if new)
-    return BuiltFmus(gearbox, sensor, rebuilt)
+    paths = {name: build_one(name, sources / scripts[name], gearset_json, out_dir, force, frame_size)
+             for name in ("PlanetaryGearbox", "RingSensor")}
+    rebuilt = tuple(path.stem for path, new in paths.values() if new)
+    return BuiltFmus(paths["PlanetaryGearbox"][0], paths["RingSensor"][0], rebuilt)

@@ -1,10 +1,10 @@
 """Build the PlanetaryGearbox and RingSensor FMUs as FMI 3.0 co-simulation FMUs with pythonfmu3.
 
-The FMI 3 twin of :mod:`.build`: the same bundling (the slave script from
-``fmu_src/`` and a private copy of the library's layers up to ``fmi`` under a
-package name unique to the FMU and its build), the same rebuild rule (a digest
-of the sources, the gear set, the frame size and the pythonfmu3 version), the
-same declarations (:func:`planetfmu.fmi.fmi3.fmi3_declarations`, derived from
+The FMI 3 twin of :mod:`.build`, with its bundling and rebuild rule
+(``_bundled_build``: the slave script from ``fmu_src/`` and a private copy of
+the library's layers up to ``fmi`` under a package name unique to the FMU and
+its build, rebuilt when a digest of the sources, the gear set, the frame size
+and the pythonfmu3 version changes), the same declarations (:func:`planetfmu.fmi.fmi3.fmi3_declarations`, derived from
 :mod:`.variables`).  The files are ``<name>_fmi3.fmu`` and
 ``<name>_K<K>_fmi3.fmu`` (:func:`.variables.fmu_file_name`), beside the FMI 2
 builds.
@@ -21,10 +21,7 @@ only that file replaced (the native binary never reads it).
 
 from __future__ import annotations
 
-import hashlib
 import json
-import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -32,71 +29,38 @@ from xml.etree import ElementTree as ET
 from ..config import GearSet, gearset_from_dict
 from ..errors import InputError
 from . import DEFAULT_FMU_DIR
-from .build import _LIBRARY_LINE, BuiltFmus, _bundled_module, _bundled_sources, _fmu_source_dir, _number
+from .build import (
+    BuiltFmus, _build_pair, _bundled_build, _number, _read_description, _set_units_and_experiment, _write_description,
+)
 from .fmi3 import Fmi3Variable, fmi3_declarations
-from .variables import CONFIG_FILE, DISPLAY_UNITS, FRAME_FILE, UNITS, FmuDeclarations, config_json, fmu_file_name
+from .variables import FmuDeclarations
 
 __all__ = ["FMI3_SCRIPTS", "build_fmus_fmi3", "complete_description", "start_text"]
 
 FMI3_SCRIPTS = {"PlanetaryGearbox": "planetary_gearbox_fmi3.py", "RingSensor": "ring_sensor_fmi3.py"}
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 # Children of <fmiModelDescription> in the order of the FMI 3.0 schema.
 _ORDER = ("ModelExchange", "CoSimulation", "ScheduledExecution", "UnitDefinitions", "TypeDefinitions",
           "LogCategories", "DefaultExperiment", "ModelVariables", "ModelStructure")
 
 
-def _digest(name: str, script: str, config: str, frame_size: int) -> str:
-    import pythonfmu3
-
-    library = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
-    for part in (name, script, config, "fmi3", pythonfmu3.__version__, f"frame_size={frame_size}"):
-        h.update(part.encode())
-    for relative in _bundled_sources():
-        h.update(str(relative).encode())
-        h.update((library / relative).read_bytes())
-    return h.hexdigest()[:12]
-
-
 def _build_one(name: str, script_path: Path, gearset_json: str, out_dir: Path, force: bool, frame_size: int) -> tuple[Path, bool]:
     try:
+        import pythonfmu3
         from pythonfmu3 import FmuBuilder
     except ImportError:
         raise InputError("FMI 3.0 FMUs need pythonfmu3: install it (pip install pythonfmu3)") from None
 
     gearset = gearset_from_dict(json.loads(gearset_json))
     declared = fmi3_declarations(name, gearset, frame_size)  # also checks frame_size
-    script = script_path.read_text(encoding="utf-8")
-    tag = _digest(name, script, gearset_json, frame_size)
-    package = f"planetfmu_{name.lower()}_fmi3_{tag}"
-    module = f"{script_path.stem}_{tag}"
-    target = out_dir / fmu_file_name(name, frame_size, fmi_version=3)
-    if not force and target.exists() and _bundled_module(target) == module:
-        return target, False
-    if not _LIBRARY_LINE.search(script):
-        raise InputError(f"{script_path} lacks its LIBRARY line")
-    with tempfile.TemporaryDirectory(prefix="planetfmu_build3_") as staging:
-        staging = Path(staging)
-        script_path = staging / f"{module}.py"
-        script_path.write_text(_LIBRARY_LINE.sub(f'LIBRARY = "{package}"', script), encoding="utf-8")
-        library = staging / package
-        library.mkdir()
-        source = Path(__file__).resolve().parent.parent
-        for relative in _bundled_sources():
-            (library / relative).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(source / relative, library / relative)
-        config = staging / CONFIG_FILE
-        config.write_text(gearset_json, encoding="utf-8")
-        frames = staging / FRAME_FILE
-        frames.write_text(f"{frame_size}\n", encoding="utf-8")
-        out_dir.mkdir(parents=True, exist_ok=True)
+
+    def build(script: Path, project_files: list[Path], staging: Path) -> Path:
         built_dir = staging / "built"
-        built = FmuBuilder.build_FMU(
-            script_path, dest=built_dir, project_files=[library, config, frames], **declared.capabilities
-        )
+        built = FmuBuilder.build_FMU(script, dest=built_dir, project_files=project_files, **declared.capabilities)
         complete_description(built, declared)
-        shutil.move(str(built), str(target))  # only a complete FMU reaches out_dir
-    return target, True
+        return built
+
+    return _bundled_build(name, script_path, gearset_json, out_dir, force, frame_size, build,
+                          fmi_version=3, tool=("fmi3", pythonfmu3.__version__))
 
 
 def start_text(variable: Fmi3Variable) -> str:
@@ -121,17 +85,9 @@ def complete_description(fmu: Path, declared: FmuDeclarations) -> None:
         If the built variables are not the declared ones (the slave
         registered other variables than the declarations list).
     """
-    with zipfile.ZipFile(fmu) as archive:
-        entries = [(info, archive.read(info.filename)) for info in archive.infolist()]
-    root = ET.fromstring(next(data for info, data in entries if info.filename == "modelDescription.xml"))
+    entries, root = _read_description(fmu)
     _complete_root(root, declared, fmu.name)
-    ET.indent(root)
-    text = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    rewritten = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(rewritten, "w", zipfile.ZIP_DEFLATED) as archive:
-        for info, data in entries:
-            archive.writestr(info, text if info.filename == "modelDescription.xml" else data)
-    rewritten.replace(fmu)
+    _write_description(fmu, entries, root, zipfile.ZIP_DEFLATED)
 
 
 def _complete_root(root: ET.Element, declared: FmuDeclarations, label: str) -> None:
@@ -158,28 +114,7 @@ def _complete_root(root: ET.Element, declared: FmuDeclarations, label: str) -> N
                 element.set(key, _number(int(getattr(spec, key)) if variable.type == "Int32" else getattr(spec, key)))
         if element.get("start") is not None:
             element.set("start", start_text(variable))
-    units = ET.Element("UnitDefinitions")
-    for unit in sorted(set(used_units), key=list(UNITS).index):
-        unit_element = ET.SubElement(units, "Unit", name=unit)
-        ET.SubElement(unit_element, "BaseUnit", {key: str(UNITS[unit][key]) for key in _BASE_UNITS if key in UNITS[unit]})
-        for display, (base, factor) in DISPLAY_UNITS.items():
-            if base == unit:
-                ET.SubElement(unit_element, "DisplayUnit", name=display, factor=_number(factor))
-    experiment = ET.Element("DefaultExperiment", {key: _number(value) for key, value in declared.default_experiment.items()})
-    for old in root.findall("UnitDefinitions") + root.findall("DefaultExperiment"):
-        root.remove(old)
-    _insert(root, units)
-    _insert(root, experiment)
-
-
-def _insert(root: ET.Element, element: ET.Element) -> None:
-    rank = _ORDER.index(element.tag)
-    position = len(root)
-    for i, child in enumerate(root):
-        if child.tag in _ORDER and _ORDER.index(child.tag) > rank:
-            position = i
-            break
-    root.insert(position, element)
+    _set_units_and_experiment(root, used_units, declared.default_experiment, _ORDER)
 
 
 def build_fmus_fmi3(
@@ -205,12 +140,4 @@ def build_fmus_fmi3(
     ConfigError
         If ``frame_size`` is not an integer >= 1.
     """
-    gearset = gearset or GearSet()
-    out_dir = Path(out_dir)
-    gearset_json = config_json(gearset)
-    sources = _fmu_source_dir()
-    paths = {}
-    for name, script in FMI3_SCRIPTS.items():
-        paths[name] = _build_one(name, sources / script, gearset_json, out_dir, force, frame_size)
-    rebuilt = tuple(path.stem for path, new in paths.values() if new)
-    return BuiltFmus(paths["PlanetaryGearbox"][0], paths["RingSensor"][0], rebuilt)
+    return _build_pair(gearset, out_dir, force, frame_size, FMI3_SCRIPTS, _build_one)
