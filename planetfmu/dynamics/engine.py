@@ -35,7 +35,7 @@ from .model import StructuralModel
 from .phase_profile import PhaseProfile
 from .speed_interpolation import BLOCK, BLOCK_TOLERANCE, HOLD, NODE_SPACING, SPREAD, bracket
 from .stability import UnstableOperatingPoint
-from .track import ModalTrack, Samples, _check_times
+from .track import ModalTrack, Samples, _check_times, check_advance
 
 __all__ = ["Engine", "Samples", "START_STATES", "output_names"]
 
@@ -501,18 +501,11 @@ class Engine:
             or a speed at which the free vibration does not decay.  Every
             argument is checked before anything changes.
         """
-        require_finite("duration", duration)
-        if duration < 0:
-            raise InputError(f"duration must be >= 0 s, got {duration!r}")
-        speed = self.input_speed if input_speed is None else input_speed
-        torque = self.input_torque if input_torque is None else input_torque
-        _check_inputs(speed, torque)  # on the values as given: True or "228.7" are no speeds
-        if sample_times is not None and mean_edges is not None:
-            raise InputError("give either sample_times or mean_edges, not both")
-        if sample_times is not None:
-            sample_times = _check_times("sample_times", sample_times, duration, strict=False)
-        if mean_edges is not None:
-            mean_edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+        # Every argument is checked before anything changes (the new speed may itself be refused).
+        speed, torque, sample_times, mean_edges = check_advance(
+            duration, self.input_speed if input_speed is None else input_speed,
+            self.input_torque if input_torque is None else input_torque, sample_times, mean_edges,
+        )
         self._prepare_hold(speed, duration)
         self._hold_inputs(speed, torque)
         if len(self._tracks) == 1 and self._block_left == math.inf:

@@ -328,50 +328,11 @@ class ModalTrack:
         sample_times=None,
         mean_edges=None,
     ) -> Samples | None:
-        """Advance by ``duration`` (s) with the inputs held, and sample the outputs.
-
-        Parameters
-        ----------
-        duration : float
-            Step (s), >= 0.
-        input_speed : float, optional
-            Sun speed over the step (rad/s), >= 0; default: unchanged.
-        input_torque : float, optional
-            Sun torque over the step (N*m); default: unchanged.
-        sample_times : array_like, optional
-            Instants, relative to the start of the step, in [0, duration] and
-            non-decreasing, at which to return point values (s).
-        mean_edges : array_like, optional
-            Alternatively, increasing interval edges in [0, duration] (s):
-            returns the exact mean of each output over each interval.
-
-        Returns
-        -------
-        Samples or None
-            None when neither ``sample_times`` nor ``mean_edges`` is given.
-
-        Raises
-        ------
-        InputError
-            For a negative or non-finite step, invalid inputs or sample times,
-            or a speed at which the free vibration does not decay.  Every
-            argument is checked before anything changes.
-        """
-        _check_finite("duration", duration)
-        if duration < 0:
-            raise InputError(f"duration must be >= 0 s, got {duration!r}")
-        speed = self._speed if input_speed is None else input_speed
-        torque = self._torque if input_torque is None else input_torque
-        _check_inputs(speed, torque)  # on the values as given: True or "228.7" are no speeds
-        speed, torque = float(speed), float(torque)
-        if sample_times is not None and mean_edges is not None:
-            raise InputError("give either sample_times or mean_edges, not both")
-        # Every argument is checked before the inputs change, so a refused call
-        # leaves the engine as it was (the new speed may itself be refused).
-        if sample_times is not None:
-            sample_times = _check_times("sample_times", sample_times, duration, strict=False)
-        if mean_edges is not None:
-            mean_edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+        """:meth:`Engine.advance <planetfmu.dynamics.engine.Engine.advance>` on this track's modal data."""
+        speed, torque, sample_times, mean_edges = check_advance(
+            duration, self._speed if input_speed is None else input_speed,
+            self._torque if input_torque is None else input_torque, sample_times, mean_edges,
+        )
         self._change_inputs(speed, torque)
         cycles = self._dyn.mesh_frequency * duration
         if cycles > _MAX_CYCLES_PER_CALL:
@@ -689,6 +650,28 @@ def _check_finite(name: str, value) -> None:
 def _check_inputs(speed, torque) -> None:
     require_input_speed(speed)
     require_finite("input_torque", torque)
+
+
+def check_advance(duration, speed, torque, sample_times, mean_edges):
+    """The arguments of an ``advance`` call, checked: (speed, torque, sample_times, mean_edges).
+
+    Raises
+    ------
+    InputError
+        For a negative or non-finite step, invalid inputs (checked as given:
+        True or "228.7" are no speeds), or invalid sample times or edges.
+    """
+    _check_finite("duration", duration)
+    if duration < 0:
+        raise InputError(f"duration must be >= 0 s, got {duration!r}")
+    _check_inputs(speed, torque)
+    if sample_times is not None and mean_edges is not None:
+        raise InputError("give either sample_times or mean_edges, not both")
+    if sample_times is not None:
+        sample_times = _check_times("sample_times", sample_times, duration, strict=False)
+    if mean_edges is not None:
+        mean_edges = _check_times("mean_edges", mean_edges, duration, strict=True)
+    return float(speed), float(torque), sample_times, mean_edges
 
 
 def _check_times(name: str, times, duration: float, *, strict: bool) -> np.ndarray:
