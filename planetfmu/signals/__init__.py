@@ -2,7 +2,9 @@
 
 * :mod:`.sensor`: the paper's modulation function and eq. (3), the couplings;
 * :mod:`.acquisition`: anti-aliased acquisition (interval means and a decimating FIR);
-* :mod:`.spectrum`: the amplitude spectrum and the sideband lines k*f_mesh + m*f_c.
+* :mod:`.spectrum`: the amplitude spectrum and the sideband lines k*f_mesh + m*f_c;
+* :mod:`.orders`: order tracking (resampling to shaft angle, order spectra and
+  maps, order tracks) and short-time spectra, for runs at changing speed.
 """
 
 from .._lazy import lazy_exports
@@ -18,6 +20,11 @@ _LAZY = {
     "Spectrum": ".spectrum",
     "amplitude_spectrum": ".spectrum",
     "sideband_lines": ".spectrum",
+    **dict.fromkeys(
+        ["AngleSignal", "OrderSpectrum", "OrderMap", "OrderTrack", "Spectrogram", "Ridge", "resample_to_angle",
+         "order_spectrum", "order_map", "order_track", "spectrogram", "ridge"],
+        ".orders",
+    ),
 }
 __getattr__, __dir__ = lazy_exports(__name__, _LAZY)
 __all__ = sorted(_LAZY)
