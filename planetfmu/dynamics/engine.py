@@ -33,7 +33,7 @@ from .mesh_schedule import MeshSchedule
 from .modal import ReducedModel, SpeedDynamics
 from .model import StructuralModel
 from .phase_profile import PhaseProfile
-from .speed_interpolation import BLOCK, BLOCK_TOLERANCE, HOLD, NODE_SPACING, SPREAD, bracket
+from .speed_interpolation import BLOCK, BLOCK_TOLERANCE, HOLD, NODE_SPACING, SPREAD, bracket, profile_blocks
 from .stability import UnstableOperatingPoint
 from .track import ModalTrack, Samples, _check_times, check_advance
 
@@ -641,7 +641,7 @@ class Engine:
             sample_times = _check_times("sample_times", sample_times, duration, strict=False)
         if mean_edges is not None:
             mean_edges = _check_times("mean_edges", mean_edges, duration, strict=True)
-        blocks = self._profile_blocks(profile, scale)
+        blocks = profile_blocks(profile, SPREAD / self._carrier_ratio * scale, scale)
         end_speed = profile.end_rate / scale
         # Every modal data set the call needs, built (or refused) before anything changes.
         plans = [self._block_plan(speed) for _, _, speed in blocks]
@@ -690,37 +690,6 @@ class Engine:
         centres = (mean_edges[1:] + mean_edges[:-1]) / 2
         angles = angle0 + 2 * math.pi * profile.phase_at(centres) / self.gearset.geometry.ring_teeth
         return Samples(t0 + centres, angles, totals / np.diff(mean_edges)[:, None])
-
-    def _profile_blocks(self, profile: PhaseProfile, scale: float) -> list[tuple[float, float, float]]:
-        """Blocks (start, end, mean sun speed) of at most BLOCK and SPREAD of carrier speed."""
-        spread = SPREAD / self._carrier_ratio * scale  # the same in mesh frequency (Hz)
-        starts, ends = profile.rates, profile.rates + profile.slopes * profile.widths
-        # Atoms: each piece cut into parts that respect both limits alone.
-        parts = np.maximum(np.ceil(profile.widths / BLOCK * (1 - BLOCK_TOLERANCE)), np.ceil(np.abs(ends - starts) / spread))
-        parts = np.maximum(parts, 1).astype(np.int64)
-        piece = np.repeat(np.arange(parts.size), parts)
-        index = np.arange(piece.size) - np.repeat(np.cumsum(parts) - parts, parts)
-        a = profile.knots[piece] + profile.widths[piece] * index / parts[piece]
-        b = profile.knots[piece] + profile.widths[piece] * (index + 1) / parts[piece]
-        b[np.cumsum(parts) - 1] = profile.knots[1:]  # piece ends exactly
-        fa = starts[piece] + profile.slopes[piece] * (a - profile.knots[piece])
-        fb = starts[piece] + profile.slopes[piece] * (b - profile.knots[piece])
-        low, high = np.minimum(fa, fb), np.maximum(fa, fb)
-        blocks, first, lo, hi = [], 0, low[0], high[0]
-        for i in range(1, a.size):  # greedy merge of consecutive atoms
-            l2, h2 = min(lo, low[i]), max(hi, high[i])
-            if b[i] - a[first] <= BLOCK * (1 + BLOCK_TOLERANCE) and h2 - l2 <= spread:
-                lo, hi = l2, h2
-                continue
-            blocks.append((first, i))
-            first, lo, hi = i, low[i], high[i]
-        blocks.append((first, a.size))
-        phases = profile.phase_at(np.append(a, b[-1]))
-        result = []
-        for i, j in blocks:
-            start, end = float(a[i]), float(b[j - 1])
-            result.append((start, end, float((phases[j] - phases[i]) / (scale * (end - start)))))
-        return result
 
     def _block_plan(self, speed: float):
         """(modal data, weights, nodes, exact) for a block at sun ``speed`` (rad/s); may refuse."""

@@ -31,7 +31,9 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["NODE_SPACING", "BLOCK", "HOLD", "SPREAD", "bracket"]
+import numpy as np
+
+__all__ = ["NODE_SPACING", "BLOCK", "HOLD", "SPREAD", "bracket", "profile_blocks"]
 
 #: Spacing of the interpolation nodes in carrier speed (rad/s).
 NODE_SPACING = 1.0
@@ -56,3 +58,39 @@ def bracket(carrier_speed: float) -> tuple[int, float]:
     position = carrier_speed / NODE_SPACING
     j = math.floor(position)
     return j, position - j
+
+
+def profile_blocks(profile, spread: float, scale: float) -> list[tuple[float, float, float]]:
+    """Blocks (start s, end s, mean sun speed rad/s) of a :class:`~.phase_profile.PhaseProfile` call.
+
+    Each block lasts at most :data:`BLOCK` and spans at most ``spread`` of mesh
+    frequency (Hz; :data:`SPREAD` of carrier speed); ``scale`` is the mesh
+    frequency per sun speed (Hz per rad/s).
+    """
+    starts, ends = profile.rates, profile.rates + profile.slopes * profile.widths
+    # Atoms: each piece cut into parts that respect both limits alone.
+    parts = np.maximum(np.ceil(profile.widths / BLOCK * (1 - BLOCK_TOLERANCE)), np.ceil(np.abs(ends - starts) / spread))
+    parts = np.maximum(parts, 1).astype(np.int64)
+    piece = np.repeat(np.arange(parts.size), parts)
+    index = np.arange(piece.size) - np.repeat(np.cumsum(parts) - parts, parts)
+    a = profile.knots[piece] + profile.widths[piece] * index / parts[piece]
+    b = profile.knots[piece] + profile.widths[piece] * (index + 1) / parts[piece]
+    b[np.cumsum(parts) - 1] = profile.knots[1:]  # piece ends exactly
+    fa = starts[piece] + profile.slopes[piece] * (a - profile.knots[piece])
+    fb = starts[piece] + profile.slopes[piece] * (b - profile.knots[piece])
+    low, high = np.minimum(fa, fb), np.maximum(fa, fb)
+    blocks, first, lo, hi = [], 0, low[0], high[0]
+    for i in range(1, a.size):  # greedy merge of consecutive atoms
+        l2, h2 = min(lo, low[i]), max(hi, high[i])
+        if b[i] - a[first] <= BLOCK * (1 + BLOCK_TOLERANCE) and h2 - l2 <= spread:
+            lo, hi = l2, h2
+            continue
+        blocks.append((first, i))
+        first, lo, hi = i, low[i], high[i]
+    blocks.append((first, a.size))
+    phases = profile.phase_at(np.append(a, b[-1]))
+    result = []
+    for i, j in blocks:
+        start, end = float(a[i]), float(b[j - 1])
+        result.append((start, end, float((phases[j] - phases[i]) / (scale * (end - start)))))
+    return result
