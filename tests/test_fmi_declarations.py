@@ -361,3 +361,30 @@ def test_input_derivatives_are_not_declared_because_pythonfmu_refuses_them(fmus,
             instance.call(instance.fmu.setRealInputDerivatives, instance.refs(["input_speed"]), [1], [10.0])
     finally:
         instance.close()
+
+
+@pytest.mark.parametrize("exact_speed", [False, True])
+def test_the_exact_speed_parameter_reaches_the_engine(fmus, exact_speed):
+    # Speed changes at every step: the FMU equals the library stream of the same
+    # exact_speed bit for bit, and the two paths differ by the interpolation only.
+    from planetfmu.runs.stream import GearboxStream
+
+    speed, torque = GEARSET.operation.input_speed, GEARSET.operation.input_torque
+    instance = _initialise(fmus["PlanetaryGearbox"], "exact", {"exact_speed": exact_speed})
+    stream = GearboxStream(GEARSET, exact_speed=exact_speed)
+    other = GearboxStream(GEARSET, exact_speed=not exact_speed)
+    refs = instance.refs(["ring_acc_y", "input_speed"])
+    got, library, alternative = [], [], []
+    try:
+        for k in range(25):
+            s = speed * (1 - 0.004 * k)
+            instance.fmu.setReal([refs[1]], [s])
+            instance.call(instance.fmu.doStep, k * 1e-3, 1e-3)
+            got.append(instance.fmu.getReal([refs[0]])[0])
+            library.append(stream.step(1e-3, s, torque).values[1])
+            alternative.append(other.step(1e-3, s, torque).values[1])
+    finally:
+        instance.close()
+    assert got == library
+    difference = np.abs(np.array(got) - np.array(alternative)).max() / np.abs(library).max()
+    assert 0 < difference < 1e-6
