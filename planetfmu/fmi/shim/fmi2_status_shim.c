@@ -1,0 +1,197 @@
+/* planetfmu's FMI 2.0 status shim (co-simulation, linux64).
+ *
+ * pythonfmu 0.7's native wrapper answers every Python exception of a slave
+ * with fmi2Fatal, after which FMI 2.0 allows no further call to any instance
+ * of the FMU.  The planetfmu slaves raise only for what a user caused (bad
+ * parameters, bad start values, an unstable operating point); that is
+ * fmi2Error: "this instance cannot go on, free it".
+ *
+ * Built by planetfmu.fmi.status_shim, this library becomes the FMU's
+ * binaries/linux64/<modelIdentifier>.so; pythonfmu's own library moves beside
+ * it as <modelIdentifier>_pythonfmu.so.  On the first call the shim finds its
+ * own file (dladdr), loads the original from the same folder with
+ * RTLD_NOW | RTLD_LOCAL (its fmi2 symbols never enter the global scope) and
+ * forwards every function of the FMI 2.0 co-simulation interface to it
+ * unchanged, except that a returned fmi2Fatal becomes fmi2Error.  The
+ * model-exchange functions are not exported, as pythonfmu exports none.
+ * The original is never unloaded by the shim.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <string.h>
+
+#define SHIM_EXPORT __attribute__((visibility("default")))
+#define ORIGINAL_SUFFIX "_pythonfmu.so"
+
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+typedef struct {
+    fmi2CallbackLogger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
+static void *original;
+static char load_error[4096];
+
+/* The original's file: this library's path with ".so" replaced by ORIGINAL_SUFFIX. */
+static void load_original(void) {
+    Dl_info info;
+    if (!dladdr((void *)&load_original, &info) || !info.dli_fname) {
+        snprintf(load_error, sizeof load_error, "planetfmu status shim: cannot find its own file (dladdr)");
+        return;
+    }
+    size_t length = strlen(info.dli_fname);
+    if (length < 3 || strcmp(info.dli_fname + length - 3, ".so") != 0 ||
+        length - 3 + sizeof ORIGINAL_SUFFIX > 4096) {
+        snprintf(load_error, sizeof load_error, "planetfmu status shim: unexpected file name %s", info.dli_fname);
+        return;
+    }
+    char path[4096];
+    memcpy(path, info.dli_fname, length - 3);
+    memcpy(path + length - 3, ORIGINAL_SUFFIX, sizeof ORIGINAL_SUFFIX);
+    original = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (!original) {
+        const char *reason = dlerror();
+        snprintf(load_error, sizeof load_error, "planetfmu status shim: cannot load %s: %s", path,
+                 reason ? reason : "unknown error");
+    }
+}
+
+static void *resolve(const char *name) {
+    pthread_once(&load_once, load_original);
+    return original ? dlsym(original, name) : NULL;
+}
+
+static fmi2Status mapped(fmi2Status status) { return status == fmi2Fatal ? fmi2Error : status; }
+
+/* One pointer per function, resolved on its first call. */
+#define ORIGINAL(type, name)                                                                                           \
+    static type name##_cached;                                                                                         \
+    type name##_original = __atomic_load_n(&name##_cached, __ATOMIC_ACQUIRE);                                          \
+    if (!name##_original) {                                                                                            \
+        name##_original = (type)resolve(#name);                                                                        \
+        __atomic_store_n(&name##_cached, name##_original, __ATOMIC_RELEASE);                                           \
+    }
+
+/* A status function: forwarded, fmi2Fatal -> fmi2Error; fmi2Error if the original is missing. */
+#define FORWARD_STATUS(name, params, args)                                                                             \
+    typedef fmi2Status(*name##_type) params;                                                                           \
+    SHIM_EXPORT fmi2Status name params {                                                                               \
+        ORIGINAL(name##_type, name)                                                                                    \
+        if (!name##_original) return fmi2Error;                                                                        \
+        return mapped(name##_original args);                                                                           \
+    }
+
+SHIM_EXPORT const char *fmi2GetTypesPlatform(void) {
+    typedef const char *(*type)(void);
+    ORIGINAL(type, fmi2GetTypesPlatform)
+    return fmi2GetTypesPlatform_original ? fmi2GetTypesPlatform_original() : "default";
+}
+
+SHIM_EXPORT const char *fmi2GetVersion(void) {
+    typedef const char *(*type)(void);
+    ORIGINAL(type, fmi2GetVersion)
+    return fmi2GetVersion_original ? fmi2GetVersion_original() : "2.0";
+}
+
+SHIM_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                          fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                                          fmi2Boolean visible, fmi2Boolean loggingOn) {
+    typedef fmi2Component (*type)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions *,
+                                  fmi2Boolean, fmi2Boolean);
+    ORIGINAL(type, fmi2Instantiate)
+    if (!fmi2Instantiate_original) {
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", "%s",
+                              load_error[0] ? load_error : "planetfmu status shim: fmi2Instantiate not found");
+        return NULL;
+    }
+    return fmi2Instantiate_original(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
+                                    loggingOn);
+}
+
+SHIM_EXPORT void fmi2FreeInstance(fmi2Component c) {
+    typedef void (*type)(fmi2Component);
+    ORIGINAL(type, fmi2FreeInstance)
+    if (fmi2FreeInstance_original) fmi2FreeInstance_original(c);
+}
+
+FORWARD_STATUS(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                                     const fmi2String categories[]), (c, loggingOn, nCategories, categories))
+FORWARD_STATUS(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                                     fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime),
+               (c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
+FORWARD_STATUS(fmi2EnterInitializationMode, (fmi2Component c), (c))
+FORWARD_STATUS(fmi2ExitInitializationMode, (fmi2Component c), (c))
+FORWARD_STATUS(fmi2Terminate, (fmi2Component c), (c))
+FORWARD_STATUS(fmi2Reset, (fmi2Component c), (c))
+
+FORWARD_STATUS(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]),
+               (c, vr, nvr, value))
+FORWARD_STATUS(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]),
+               (c, vr, nvr, value))
+FORWARD_STATUS(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]),
+               (c, vr, nvr, value))
+FORWARD_STATUS(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]),
+               (c, vr, nvr, value))
+FORWARD_STATUS(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]),
+               (c, vr, nvr, value))
+FORWARD_STATUS(fmi2SetInteger,
+               (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]),
+               (c, vr, nvr, value))
+FORWARD_STATUS(fmi2SetBoolean,
+               (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]),
+               (c, vr, nvr, value))
+FORWARD_STATUS(fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]),
+               (c, vr, nvr, value))
+
+FORWARD_STATUS(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
+FORWARD_STATUS(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state), (c, state))
+FORWARD_STATUS(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
+FORWARD_STATUS(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size), (c, state, size))
+FORWARD_STATUS(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size),
+               (c, state, serializedState, size))
+FORWARD_STATUS(fmi2DeSerializeFMUstate,
+               (fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *state),
+               (c, serializedState, size, state))
+FORWARD_STATUS(fmi2GetDirectionalDerivative,
+               (fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]),
+               (c, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown))
+
+FORWARD_STATUS(fmi2SetRealInputDerivatives,
+               (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+                const fmi2Real value[]),
+               (c, vr, nvr, order, value))
+FORWARD_STATUS(fmi2GetRealOutputDerivatives,
+               (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+                fmi2Real value[]),
+               (c, vr, nvr, order, value))
+FORWARD_STATUS(fmi2DoStep, (fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                            fmi2Boolean noSetFMUStatePriorToCurrentPoint),
+               (c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint))
+FORWARD_STATUS(fmi2CancelStep, (fmi2Component c), (c))
+FORWARD_STATUS(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value), (c, s, value))
+FORWARD_STATUS(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *value), (c, s, value))
+FORWARD_STATUS(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *value), (c, s, value))
+FORWARD_STATUS(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value), (c, s, value))
+FORWARD_STATUS(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value), (c, s, value))
