@@ -27,7 +27,6 @@ pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
 import planetfmu as pf  # noqa: E402
-from planetfmu.config import GearSet  # noqa: E402
 from planetfmu.errors import FmuError  # noqa: E402
 from planetfmu.fmi.build import build_fmus  # noqa: E402
 from planetfmu.fmi.build_fmi3 import build_fmus_fmi3, complete_description, start_text  # noqa: E402
@@ -37,12 +36,9 @@ from planetfmu.masters import cosimulate  # noqa: E402
 from planetfmu.masters.fmi3_master import Fmu3Instance, iter_run  # noqa: E402
 from planetfmu.runs.record import Record  # noqa: E402
 
-GEARSET = GearSet()
-N = GEARSET.geometry.planets
-SPEED = GEARSET.operation.input_speed  # rad/s
-TORQUE = GEARSET.operation.input_torque  # N*m
-DURATION = 0.02  # s
-SCHEDULE = pf.InputSchedule(np.array([0.0, 0.01]), np.array([SPEED, 0.9 * SPEED]), np.array([TORQUE, 1.5 * TORQUE]))
+from fmu_cases import DURATION, GEARSET, N, SCHEDULE, SPEED, TORQUE  # noqa: E402
+from fmu_cases import relative_rms as _relative_rms  # noqa: E402
+
 COLUMNS = ("signal", "ring_acc_x", "ring_acc_y", "v", "sun_mesh_force", "ring_mesh_force", "mf", "carrier_angle")
 NAMES = {
     1: ("PlanetaryGearbox_fmi3.fmu", "RingSensor_fmi3.fmu"),
@@ -58,12 +54,6 @@ def fmu_dir(tmp_path_factory):
         build_fmus(GEARSET, out, frame_size=K)
         build_fmus_fmi3(GEARSET, out, frame_size=K)
     return out
-
-
-def _relative_rms(actual, expected) -> float:
-    actual, expected = np.atleast_2d(np.asarray(actual).T).T, np.atleast_2d(np.asarray(expected).T).T
-    scale = np.mean(expected**2, axis=0)
-    return float(np.max(np.sqrt(np.mean((actual - expected) ** 2, axis=0) / np.where(scale > 0, scale, 1.0))))
 
 
 def _variables(path) -> dict:

@@ -16,7 +16,6 @@ pytest.importorskip("pythonfmu")
 pytest.importorskip("fmpy")
 
 import planetfmu as pf  # noqa: E402
-from planetfmu.config import GearSet  # noqa: E402
 from planetfmu.dynamics.channels import ChannelLayout  # noqa: E402
 from planetfmu.dynamics.kinematics import carrier_speed  # noqa: E402
 from planetfmu.errors import ConfigError, FmuError, InputError  # noqa: E402
@@ -26,15 +25,11 @@ from planetfmu.fmi.system_files import SSD_NAMESPACES  # noqa: E402
 from planetfmu.masters import cosimulate  # noqa: E402
 from planetfmu.masters.fmu_instance import FmuInstance  # noqa: E402
 
-GEARSET = GearSet()
-N = GEARSET.geometry.planets
-SPEED = GEARSET.operation.input_speed  # rad/s
-TORQUE = GEARSET.operation.input_torque  # N*m
+from fmu_cases import DURATION, GEARSET, N, SCHEDULE, SPEED  # noqa: E402
+from fmu_cases import relative_rms as _relative_rms  # noqa: E402
+
 STEP = 1e-3  # s, the communication step H
-DURATION = 0.02  # s
-CHANGE = 0.01  # s, a step boundary where the schedule changes
 D = 17  # acquisition delay (samples)
-SCHEDULE = pf.InputSchedule(np.array([0.0, CHANGE]), np.array([SPEED, 0.9 * SPEED]), np.array([TORQUE, 1.5 * TORQUE]))
 
 
 @pytest.fixture(scope="module")
@@ -43,12 +38,6 @@ def fmu_dir(tmp_path_factory):
     for K in (5, 50):
         build_fmus(GEARSET, out, frame_size=K)
     return out
-
-
-def _relative_rms(actual, expected) -> float:
-    """Largest relative RMS error over the columns (-)."""
-    actual, expected = np.atleast_2d(np.asarray(actual).T).T, np.atleast_2d(np.asarray(expected).T).T
-    return float(np.max(np.sqrt(np.mean((actual - expected) ** 2, axis=0) / np.mean(expected**2, axis=0))))
 
 
 def _names(path) -> dict:

@@ -36,22 +36,16 @@ import numpy as np
 from ..config import GearSet
 from ..dynamics.channels import ChannelLayout
 from ..signals.sensor import sensor_connections
-from .records import frame_run_options, record_from_outputs
+from .chain import ChainRun, frame_records, frame_rows, prepare_chain
+from .records import record_from_outputs
 from .fmu_instance import FmuInstance
 from ..errors import InputError
-from ..fmi.variables import (
-    FRAME_CHANNELS, WINDOW_CODES, frame_connections, frame_names, gearbox_variables, sensor_variables,
-)
+from ..fmi.variables import FRAME_CHANNELS, frame_connections, frame_names
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
-from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
+from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, sample_progress
 
 __all__ = ["iter_run"]
-
-
-def _parameters(specs) -> dict:
-    return {spec.name: spec.start for spec in specs if spec.causality == "parameter"}
-
 
 
 def iter_run(
@@ -102,19 +96,15 @@ def iter_run(
     FmuError
         If an FMU call fails (with the FMU's logged message).
     """
-    if frame_size == 1 and step is not None:  # today's FMUs at the rate 1/step
-        sample_rate = frame_run_options(1, step, sample_rate)[2]
-    elif frame_size != 1:
-        yield from _iter_frames(
-            gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, coupling=coupling,
-            antialias=antialias, inputs=inputs, fmu_dir=fmu_dir, fmus=fmus, chunk_samples=chunk_samples,
-            progress=progress, frame_size=frame_size, step=step,
-        )
-        return
-    inputs, total, fs = prepare_run(
-        gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
-        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
+    # (K = 1 with a step: the scalar FMUs at the rate 1/step)
+    run = prepare_chain(
+        gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate, coupling=coupling,
+        antialias=antialias, inputs=inputs, chunk_samples=chunk_samples, frame_size=frame_size, step=step,
     )
+    if frame_size != 1:
+        yield from _iter_frames(gearset, run, fmu_dir=fmu_dir, fmus=fmus, progress=progress)
+        return
+    total, fs, speeds, torques = run.total, run.sample_rate, run.speeds, run.torques
     gearbox_path, sensor_path = fmus if fmus is not None else _built(gearset, fmu_dir)
     n = gearset.geometry.planets
     layout = ChannelLayout(n)
@@ -128,11 +118,7 @@ def iter_run(
     bar = None
     try:
         sensor = FmuInstance(sensor_path, "sensor")
-        speeds, torques = inputs.at(np.arange(total) / fs)
-        gb_params = _parameters(gearbox_variables(gearset))
-        gb_params["antialias"] = bool(antialias)
-        se_params = _parameters(sensor_variables(gearset))
-        se_params["window"] = WINDOW_CODES[gearset.sensor.window]
+        gb_params, se_params = run.gearbox_parameters, run.sensor_parameters
         gb_out = gearbox.refs(gb_names)
         gb_in = gearbox.refs(["input_speed", "input_torque"])
         se_in_names = [target for _, target in wiring]
@@ -191,29 +177,21 @@ def fmu_frame_size(instance: FmuInstance) -> int:
     return 1 if variable is None else int(variable.start)
 
 
-def _iter_frames(
-    gearset, *, duration, revolutions, sample_rate, coupling, antialias, inputs, fmu_dir, fmus, chunk_samples,
-    progress, frame_size, step,
-) -> Iterator[Record]:
+def _iter_frames(gearset, run: ChainRun, *, fmu_dir, fmus, progress) -> Iterator[Record]:
     """:func:`iter_run` for FMUs of frame size K: K samples of the record per communication step."""
-    K, H, fs = frame_run_options(frame_size, step, sample_rate)
-    inputs, total, fs = prepare_run(
-        gearset, duration=duration, revolutions=revolutions, sample_rate=fs,
-        coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
-    )
+    K, H = run.frame_size, run.step
     gearbox_path, sensor_path = fmus if fmus is not None else _built(gearset, fmu_dir, K)
     n = gearset.geometry.planets
     layout = ChannelLayout(n)
     channels = layout.names + list(FRAME_CHANNELS)  # gearbox frame rows, in this order
     gb_names = frame_names(channels, K)
     se_out_names = frame_names(["signal"] + [f"mf_{i}" for i in range(1, n + 1)], K)
-    wiring = frame_connections(coupling, n, K)
+    wiring = frame_connections(run.coupling, n, K)
     position = {name: i for i, name in enumerate(gb_names)}
     wired = np.array([position[source] for source, _ in wiring])  # gearbox value feeding each sensor input
     se_in_names = [target for _, target in wiring]
     gearbox = FmuInstance(gearbox_path, "gearbox")
     sensor = None
-    bar = None
     try:
         sensor = FmuInstance(sensor_path, "sensor")
         for instance in (gearbox, sensor):
@@ -222,70 +200,32 @@ def _iter_frames(
                     f"{instance.path.name} has frame_size {fmu_frame_size(instance)}, the run's frame_size is {K} "
                     f"(build it with build_fmus(..., frame_size={K}))"
                 )
-        speeds, torques = inputs.at(np.arange(total) / fs)
-        gb_params = _parameters(gearbox_variables(gearset, K))
-        gb_params["antialias"] = bool(antialias)
-        se_params = _parameters(sensor_variables(gearset, K))
-        se_params["window"] = WINDOW_CODES[gearset.sensor.window]
         gb_out = gearbox.refs(gb_names)
         gb_in = gearbox.refs(["input_speed", "input_torque"])
         se_in = sensor.refs(se_in_names)
         se_out = sensor.refs(se_out_names)
-        # The inputs at the communication points m*H (the record's sample m*K), beyond the record its last.
-        step_inputs = lambda m: (float(speeds[min(m * K, total - 1)]), float(torques[min(m * K, total - 1)]))  # noqa: E731
 
-        gearbox.initialise(dict(gb_params, **dict(zip(("input_speed", "input_torque"), step_inputs(0)))))
+        gearbox.initialise(dict(run.gearbox_parameters, **dict(zip(("input_speed", "input_torque"), run.step_inputs(0)))))
         gb_values = np.array(gearbox.call(gearbox.fmu.getReal, gb_out))
-        sensor.initialise({**se_params, **dict(zip(se_in_names, gb_values[wired].tolist()))})
+        sensor.initialise({**run.sensor_parameters, **dict(zip(se_in_names, gb_values[wired].tolist()))})
         delay = gearbox.integer("acquisition_delay_samples")
 
-        def block(gb_values, se_values):  # (K, columns): the gearbox rows then the sensor rows, sample by sample
-            return np.concatenate([gb_values.reshape(-1, K), np.asarray(se_values).reshape(-1, K)]).T
-
-        names = channels + ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
-        blocks: list[np.ndarray] = []
-        pending = 0  # samples in blocks
-        first_label = 0
-        if delay == 0:  # sample 0: the initialised state (every sample of the frame holds it)
-            blocks.append(block(gb_values, sensor.call(sensor.fmu.getReal, se_out))[-1:])
-            pending = 1
-        bar = sample_progress(total, "cosim", progress)
-        steps = -(-(total + delay - 1) // K)  # frame samples j = 0..total+D-2 are needed
-        for m in range(steps):
+        def step_rows(m):
             t = m * H
-            gearbox.fmu.setReal(gb_in, list(step_inputs(m)))
+            gearbox.fmu.setReal(gb_in, run.step_inputs(m))
             gearbox.call(gearbox.fmu.doStep, t, H)
             gb_values = np.array(gearbox.fmu.getReal(gb_out))
             sensor.fmu.setReal(se_in, gb_values[wired].tolist())
             sensor.call(sensor.fmu.doStep, t, H)
-            rows = block(gb_values, sensor.fmu.getReal(se_out))
-            labels = m * K + np.arange(K) + 1 - delay  # the record sample of each frame sample
-            keep = (labels >= 0) & (labels < total)
-            if keep.any():
-                blocks.append(rows[keep])
-                pending += int(keep.sum())
-            while pending >= chunk_samples:
-                data = np.concatenate(blocks)
-                yield _frame_record(names, n, data[:chunk_samples], first_label, fs, speeds, torques)
-                bar.update(chunk_samples)
-                first_label += chunk_samples
-                blocks, pending = [data[chunk_samples:]], pending - chunk_samples
-        if pending:
-            yield _frame_record(names, n, np.concatenate(blocks), first_label, fs, speeds, torques)
-            bar.update(pending)
+            return frame_rows(gb_values, sensor.fmu.getReal(se_out), K)
+
+        names = channels + ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
+        initial = frame_rows(gb_values, sensor.call(sensor.fmu.getReal, se_out), K)
+        yield from frame_records(names, "carrier_angle_frame", n, run, initial, step_rows, delay, progress)
     finally:
-        if bar is not None:
-            bar.close()
         gearbox.close()
         if sensor is not None:
             sensor.close()
-
-
-def _frame_record(names, planets, data, first, fs, speeds, torques) -> Record:
-    columns = dict(zip(names, data.T))
-    columns["carrier_angle"] = columns["carrier_angle_frame"]  # the angle of each sample's instant
-    index = first + np.arange(len(data))
-    return record_from_outputs(columns, planets, index, fs, speeds, torques)
 
 
 def _record(names, planets, rows, first, fs, speeds, torques) -> Record:

@@ -17,10 +17,63 @@ from pathlib import Path
 
 from ..errors import FmuError, InputError
 
-__all__ = ["FmuInstance", "collected_log", "route_logs"]
+__all__ = ["FmpyInstance", "FmuInstance", "collected_log", "route_logs"]
 
 
-class FmuInstance:
+class FmpyInstance:
+    """What an FMU instance under fmpy offers whatever its FMI version: names, calls with the log, release.
+
+    A subclass loads and instantiates the FMU and sets ``path``,
+    ``variables`` (name -> fmpy model variable), ``log``, ``instance_name``,
+    ``fmu`` (fmpy's slave, None until loaded), ``_instantiated``,
+    ``_closed``, ``_unzipped`` (the extracted folder) and ``_owns_folder``
+    (remove it on close).
+    """
+
+    def refs(self, names) -> list[int]:
+        """Value references of the variables ``names``."""
+        try:
+            return [self.variables[name].valueReference for name in names]
+        except KeyError as error:
+            raise InputError(f"{self.path.name} has no variable {error.args[0]!r}") from None
+
+    def call(self, function, *args):
+        """Call an FMI function; failures raise FmuError with the FMU's log."""
+        from fmpy.fmi1 import FMICallException
+
+        logged = len(self.log)
+        try:
+            return function(*args)
+        except FMICallException as error:
+            detail = "; ".join(self.log[logged:]) or "no message logged"
+            raise FmuError(f"{self.path.name}: {error} {detail}") from None
+
+    def close(self) -> None:
+        """Terminate and free the instance, unload its library, drop its log route and extracted folder.
+
+        Safe to call more than once and on a partly constructed instance.
+        """
+        from fmpy.fmi1 import FMICallException
+
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self._instantiated:
+                try:
+                    self.fmu.terminate()
+                except FMICallException:  # already failed or not initialised: freeing is what matters
+                    pass
+                self.fmu.freeInstance()  # also unloads the library
+            elif self.fmu is not None:
+                self.fmu.freeLibrary()
+        finally:
+            _LOGS.pop(self.instance_name, None)
+            if self._owns_folder and self._unzipped:
+                shutil.rmtree(self._unzipped, ignore_errors=True)
+
+
+class FmuInstance(FmpyInstance):
     """One instantiated FMU with name-based access and its log collected.
 
     Parameters
@@ -84,13 +137,6 @@ class FmuInstance:
             self.close()
             raise
 
-    def refs(self, names) -> list[int]:
-        """Value references of the variables ``names``."""
-        try:
-            return [self.variables[name].valueReference for name in names]
-        except KeyError as error:
-            raise InputError(f"{self.path.name} has no variable {error.args[0]!r}") from None
-
     def set(self, values: dict) -> None:
         """Set variables by name; the type comes from the model description."""
         groups: dict[str, tuple[list, list]] = {}
@@ -102,17 +148,6 @@ class FmuInstance:
         setters = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}
         for kind, (refs, vals) in groups.items():
             self.call(setters[kind], refs, vals)
-
-    def call(self, function, *args):
-        """Call an FMI function; failures raise FmuError with the FMU's log."""
-        from fmpy.fmi1 import FMICallException
-
-        logged = len(self.log)
-        try:
-            return function(*args)
-        except FMICallException as error:
-            detail = "; ".join(self.log[logged:]) or "no message logged"
-            raise FmuError(f"{self.path.name}: {error} {detail}") from None
 
     def initialise(self, values: dict) -> None:
         """Set up the experiment at t = 0, set ``values`` (by name) in initialisation mode and leave it.
@@ -135,30 +170,6 @@ class FmuInstance:
     def integer(self, name: str) -> int:
         """The Integer variable ``name``'s current value."""
         return self.call(self.fmu.getInteger, self.refs([name]))[0]
-
-    def close(self) -> None:
-        """Terminate and free the instance, unload its library, drop its log route and extracted folder.
-
-        Safe to call more than once and on a partly constructed instance.
-        """
-        from fmpy.fmi1 import FMICallException
-
-        if self._closed:
-            return
-        self._closed = True
-        try:
-            if self._instantiated:
-                try:
-                    self.fmu.terminate()
-                except FMICallException:  # already failed or not initialised: freeing is what matters
-                    pass
-                self.fmu.freeInstance()  # also unloads the library
-            elif self.fmu is not None:
-                self.fmu.freeLibrary()
-        finally:
-            _LOGS.pop(self.instance_name, None)
-            if self._owns_folder and self._unzipped:
-                shutil.rmtree(self._unzipped, ignore_errors=True)
 
 
 _INSTANCE_NUMBERS = itertools.count(1)
