@@ -14,13 +14,22 @@
  * forwards every function of the FMI 2.0 co-simulation interface to it
  * unchanged, except that a returned fmi2Fatal becomes fmi2Error.  The
  * model-exchange functions are not exported, as pythonfmu exports none.
- * The original is never unloaded by the shim.
+ * The original is never unloaded by the shim (it holds unique C++ symbols,
+ * so the dynamic loader never unloads it anyway).
+ *
+ * The logger is wrapped too: each instance gets the shim's own callback
+ * structure (freed after the instance), whose logger reports a message that
+ * pythonfmu logs as fmi2Fatal as fmi2Error.  pythonfmu hands its text over
+ * as the format string with no arguments, as the shim does too (fmpy prints
+ * that argument as it is), with each '%' doubled so that a host that formats
+ * it, as FMI 2.0 says, prints the text and reads no argument.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <pthread.h>
 #include <stddef.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #define SHIM_EXPORT __attribute__((visibility("default")))
@@ -50,7 +59,7 @@ typedef struct {
 
 static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static void *original;
-static char load_error[4096];
+static char load_error[8192];
 
 /* The original's file: this library's path with ".so" replaced by ORIGINAL_SUFFIX. */
 static void load_original(void) {
@@ -98,6 +107,7 @@ static fmi2Status mapped(fmi2Status status) { return status == fmi2Fatal ? fmi2E
     SHIM_EXPORT fmi2Status name params {                                                                               \
         ORIGINAL(name##_type, name)                                                                                    \
         if (!name##_original) return fmi2Error;                                                                        \
+        c = ORIGINAL_COMPONENT(c);                                                                                     \
         return mapped(name##_original args);                                                                           \
     }
 
@@ -113,6 +123,42 @@ SHIM_EXPORT const char *fmi2GetVersion(void) {
     return fmi2GetVersion_original ? fmi2GetVersion_original() : "2.0";
 }
 
+/* What the shim gives pythonfmu for one instance: its own callbacks, and the host's. */
+typedef struct {
+    fmi2CallbackFunctions functions; /* first: pythonfmu keeps a pointer to it */
+    fmi2CallbackFunctions host;
+} Callbacks;
+
+typedef struct {
+    void *original;       /* pythonfmu's fmi2Component */
+    Callbacks *callbacks; /* freed after the instance */
+} Instance;
+
+static void shim_logger(fmi2ComponentEnvironment environment, fmi2String instanceName, fmi2Status status,
+                        fmi2String category, fmi2String message, ...) {
+    const Callbacks *callbacks = (const Callbacks *)environment;
+    if (!callbacks || !callbacks->host.logger) return;
+    if (!message) message = "";
+    if (!strchr(message, '%')) {
+        callbacks->host.logger(callbacks->host.componentEnvironment, instanceName, mapped(status), category, message);
+        return;
+    }
+    /* pythonfmu passes its text as the format, with no arguments: escape each '%' so that a host that formats
+     * it (as FMI 2.0 says it is) prints the text. */
+    size_t length = strlen(message), percents = 0;
+    for (const char *p = message; (p = strchr(p, '%')); p++) percents++;
+    char *escaped = malloc(length + percents + 1);
+    if (!escaped) return;
+    char *out = escaped;
+    for (const char *p = message; *p; p++) {
+        *out++ = *p;
+        if (*p == '%') *out++ = '%';
+    }
+    *out = '\0';
+    callbacks->host.logger(callbacks->host.componentEnvironment, instanceName, mapped(status), category, escaped);
+    free(escaped);
+}
+
 SHIM_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                                           fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                                           fmi2Boolean visible, fmi2Boolean loggingOn) {
@@ -125,14 +171,44 @@ SHIM_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
                               load_error[0] ? load_error : "planetfmu status shim: fmi2Instantiate not found");
         return NULL;
     }
-    return fmi2Instantiate_original(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
-                                    loggingOn);
+    Instance *instance = calloc(1, sizeof *instance);
+    Callbacks *callbacks = calloc(1, sizeof *callbacks);
+    if (!instance || !callbacks) {
+        free(instance);
+        free(callbacks);
+        if (functions && functions->logger)
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", "%s",
+                              "planetfmu status shim: out of memory");
+        return NULL;
+    }
+    if (functions) {
+        callbacks->host = *functions;
+        callbacks->functions = *functions;
+    }
+    callbacks->functions.logger = shim_logger;
+    callbacks->functions.componentEnvironment = callbacks;
+    instance->callbacks = callbacks;
+    instance->original = fmi2Instantiate_original(instanceName, fmuType, fmuGUID, fmuResourceLocation,
+                                                  &callbacks->functions, visible, loggingOn);
+    if (!instance->original) {
+        free(callbacks);
+        free(instance);
+        return NULL;
+    }
+    return instance;
 }
+
+/* pythonfmu's component of the shim's instance ``c`` (NULL stays NULL). */
+#define ORIGINAL_COMPONENT(c) ((c) ? ((Instance *)(c))->original : NULL)
 
 SHIM_EXPORT void fmi2FreeInstance(fmi2Component c) {
     typedef void (*type)(fmi2Component);
     ORIGINAL(type, fmi2FreeInstance)
-    if (fmi2FreeInstance_original) fmi2FreeInstance_original(c);
+    if (!c) return;
+    Instance *instance = (Instance *)c;
+    if (fmi2FreeInstance_original) fmi2FreeInstance_original(instance->original);
+    free(instance->callbacks);
+    free(instance);
 }
 
 FORWARD_STATUS(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
