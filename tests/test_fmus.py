@@ -295,3 +295,31 @@ def test_state_saved_after_a_refused_step_restores(fmu_dir):
     finally:
         instance.close()
         reference.close()
+
+
+def test_an_instance_loads_every_physics_module_while_its_folder_exists(fmu_dir):
+    # fmpy deletes an FMU's unzipped folder when the instance is freed, but the
+    # bundled package stays loaded: nothing may be imported from it later.
+    import sys
+    from pathlib import Path
+
+    from planetfmu.fmi.build import _bundled_module
+    from planetfmu.fmi.slaves import PHYSICS_PACKAGES
+    from planetfmu.masters.fmu_instance import FmuInstance
+
+    import re
+    import zipfile
+
+    path = fmu_dir / "PlanetaryGearbox.fmu"
+    with zipfile.ZipFile(path) as archive:
+        script = archive.read(f"resources/{_bundled_module(path)}.py").decode()
+    bundle = re.search(r'^LIBRARY = "([^"]+)"', script, re.MULTILINE).group(1)  # the bundled copy's name
+    instance = FmuInstance(path, "loads")
+    instance.close()
+    library = Path(__file__).resolve().parent.parent / "planetfmu"
+    expected = {
+        f"{bundle}." + ".".join(p.relative_to(library).with_suffix("").parts).removesuffix(".__init__")
+        for package in PHYSICS_PACKAGES
+        for p in (library / package).rglob("*.py")
+    }
+    assert expected and expected <= set(sys.modules), sorted(expected - set(sys.modules))

@@ -13,6 +13,9 @@ their ``LIBRARY`` package; it imports no FMI tool itself.
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
+
 from ..config.checks import require_positive
 from ..dynamics.kinematics import mesh_frequency
 from ..errors import ConfigError, InputError
@@ -20,7 +23,28 @@ from ..runs.stream import GearboxStream
 from ..signals import sensor  # the module: modulation, signal, input checks
 from . import variables
 
-__all__ = ["GearboxSlave", "RingSensorSlave", "not_initialised"]
+__all__ = ["GearboxSlave", "RingSensorSlave", "not_initialised", "PHYSICS_PACKAGES"]
+
+#: The bundled library's layers that a slave imports whole when it loads.
+PHYSICS_PACKAGES = ("config", "dynamics", "signals", "runs")
+
+
+def _import_the_physics() -> None:
+    """Import every module of the physics layers of this (bundled) library now.
+
+    A host may delete an FMU's unzipped folder when it frees the instance
+    (fmpy does), while the bundled package stays loaded in the process: a
+    module first needed later, by another instance of the same build, would
+    be looked for in a folder that is gone (ModuleNotFoundError).
+    """
+    top = __name__.rsplit(".", 2)[0]
+    for package in PHYSICS_PACKAGES:
+        layer = importlib.import_module(f"{top}.{package}")
+        for info in pkgutil.walk_packages(layer.__path__, layer.__name__ + "."):
+            importlib.import_module(info.name)
+
+
+_import_the_physics()
 
 
 _NOT_INITIALISED = {
