@@ -38,7 +38,7 @@ from ..dynamics.channels import ChannelLayout
 from ..signals.sensor import sensor_connections
 from .chain import ChainRun, frame_records, frame_rows, prepare_chain
 from .records import record_from_outputs
-from .fmu_instance import FmuInstance
+from .fmu_instance import FmuInstance, RealPort
 from ..errors import InputError
 from ..fmi.variables import FRAME_CHANNELS, frame_connections, frame_names
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
@@ -210,14 +210,17 @@ def _iter_frames(gearset, run: ChainRun, *, fmu_dir, fmus, progress) -> Iterator
         sensor.initialise({**run.sensor_parameters, **dict(zip(se_in_names, gb_values[wired].tolist()))})
         delay = gearbox.integer("acquisition_delay_samples")
 
+        gb_inputs, gb_outputs = RealPort(gearbox.fmu, gb_in), RealPort(gearbox.fmu, gb_out)
+        se_inputs, se_outputs = RealPort(sensor.fmu, se_in), RealPort(sensor.fmu, se_out)
+
         def step_rows(m):
             t = m * H
-            gearbox.fmu.setReal(gb_in, run.step_inputs(m))
+            gb_inputs.set(run.step_inputs(m))
             gearbox.call(gearbox.fmu.doStep, t, H)
-            gb_values = np.array(gearbox.fmu.getReal(gb_out))
-            sensor.fmu.setReal(se_in, gb_values[wired].tolist())
+            gb_values = gb_outputs.get()
+            se_inputs.set(gb_values[wired])
             sensor.call(sensor.fmu.doStep, t, H)
-            return frame_rows(gb_values, sensor.fmu.getReal(se_out), K)
+            return frame_rows(gb_values, se_outputs.get(), K)
 
         names = channels + ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
         initial = frame_rows(gb_values, sensor.call(sensor.fmu.getReal, se_out), K)

@@ -17,7 +17,44 @@ from pathlib import Path
 
 from ..errors import FmuError, InputError
 
-__all__ = ["FmpyInstance", "FmuInstance", "collected_log", "route_logs"]
+__all__ = ["FmpyInstance", "FmuInstance", "RealPort", "collected_log", "route_logs"]
+
+
+class RealPort:
+    """fmi2GetReal / fmi2SetReal on a fixed list of value references, with buffers built once.
+
+    fmpy's ``getReal``/``setReal`` build two ctypes arrays and a Python list
+    on every call, about 1 ms per 1 ms step for the 350 values a 50-sample
+    frame moves; a master stepping the same variables every step needs that
+    only once.  Statuses are checked as fmpy checks them (FMICallException).
+
+    Parameters
+    ----------
+    fmu : fmpy.fmi2.FMU2Slave
+        An instantiated slave.
+    refs : sequence of int
+        Value references.
+    """
+
+    def __init__(self, fmu, refs):
+        import numpy as np
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+
+        self._fmu = fmu
+        self._count = len(refs)
+        self._refs = (fmi2ValueReference * self._count)(*refs)
+        self._buffer = (fmi2Real * self._count)()
+        self._values = np.ctypeslib.as_array(self._buffer)
+
+    def get(self):
+        """The values (ndarray, a copy)."""
+        self._fmu.fmi2GetReal(self._fmu.component, self._refs, self._count, self._buffer)
+        return self._values.copy()
+
+    def set(self, values) -> None:
+        """Set the values (array-like of ``len(refs)`` numbers)."""
+        self._values[:] = values
+        self._fmu.fmi2SetReal(self._fmu.component, self._refs, self._count, self._buffer)
 
 
 class FmpyInstance:
