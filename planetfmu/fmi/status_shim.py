@@ -43,7 +43,9 @@ ORIGINAL_SUFFIX = "_pythonfmu.so"  # must match ORIGINAL_SUFFIX in the C source
 _PLATFORM = "binaries/linux64/"
 # glibc 2.17 is the oldest zig supports: the shim then loads on any linux64 host pythonfmu's own library does.
 _ZIG_TARGET = "x86_64-linux-gnu.2.17"
-_FLAGS = ["-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden"]
+# -z nodelete: the shim stays loaded like pythonfmu's library (unique C++ symbols keep that one), so its exit
+# handler runs at exit and not when a host unloads the FMU.
+_FLAGS = ["-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden", "-Wl,-z,nodelete"]
 _LIBRARIES = ["-ldl", "-lpthread"]
 
 

@@ -26,6 +26,11 @@
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <elf.h>
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <pthread.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -61,6 +66,10 @@ static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 static void *original;
 static char load_error[8192];
 
+static void *local_function(const char *path, const char *anchor, const char *name);
+static void finalize_before_pythonfmus_destructors(void);
+static void (*pythonfmu_finalize)(void);
+
 /* The original's file: this library's path with ".so" replaced by ORIGINAL_SUFFIX. */
 static void load_original(void) {
     Dl_info info;
@@ -82,7 +91,70 @@ static void load_original(void) {
         const char *reason = dlerror();
         snprintf(load_error, sizeof load_error, "planetfmu status shim: cannot load %s: %s", path,
                  reason ? reason : "unknown error");
+        return;
     }
+    pythonfmu_finalize = (void (*)(void))local_function(path, "fmi2GetVersion", "finalizePythonInterpreter");
+    if (pythonfmu_finalize) atexit(finalize_before_pythonfmus_destructors);
+}
+
+/* The address of the local (non-exported) function ``name`` of the loaded library ``path``, from the file's
+ * .symtab: the load base (dladdr of the exported ``anchor``) plus the symbol's value.  NULL if not found. */
+static void *local_function(const char *path, const char *anchor, const char *name) {
+    void *exported = dlsym(original, anchor);
+    Dl_info info;
+    if (!exported || !dladdr(exported, &info) || !info.dli_fbase) return NULL;
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return NULL;
+    struct stat st;
+    void *found = NULL;
+    if (fstat(fd, &st) == 0 && (size_t)st.st_size > sizeof(Elf64_Ehdr)) {
+        const unsigned char *file = mmap(NULL, (size_t)st.st_size, PROT_READ, MAP_PRIVATE, fd, 0);
+        if (file != MAP_FAILED) {
+            size_t size = (size_t)st.st_size;
+            const Elf64_Ehdr *header = (const Elf64_Ehdr *)file;
+            if (memcmp(header->e_ident, ELFMAG, SELFMAG) == 0 && header->e_ident[EI_CLASS] == ELFCLASS64 &&
+                header->e_shoff && header->e_shoff + (size_t)header->e_shnum * sizeof(Elf64_Shdr) <= size) {
+                const Elf64_Shdr *sections = (const Elf64_Shdr *)(file + header->e_shoff);
+                for (unsigned i = 0; i < header->e_shnum && !found; i++) {
+                    if (sections[i].sh_type != SHT_SYMTAB || sections[i].sh_link >= header->e_shnum) continue;
+                    const Elf64_Shdr *strings = &sections[sections[i].sh_link];
+                    if (sections[i].sh_offset + sections[i].sh_size > size ||
+                        strings->sh_offset + strings->sh_size > size)
+                        continue;
+                    const Elf64_Sym *symbols = (const Elf64_Sym *)(file + sections[i].sh_offset);
+                    size_t count = sections[i].sh_size / sizeof(Elf64_Sym);
+                    const char *names = (const char *)(file + strings->sh_offset);
+                    for (size_t k = 0; k < count; k++) {
+                        if (ELF64_ST_TYPE(symbols[k].st_info) != STT_FUNC || !symbols[k].st_value ||
+                            symbols[k].st_name >= strings->sh_size)
+                            continue;
+                        const char *symbol = names + symbols[k].st_name;
+                        if (strnlen(symbol, strings->sh_size - symbols[k].st_name) ==
+                                strings->sh_size - symbols[k].st_name)
+                            continue;
+                        if (strcmp(symbol, name) == 0) {
+                            found = (char *)info.dli_fbase + symbols[k].st_value;
+                            break;
+                        }
+                    }
+                }
+            }
+            munmap((void *)file, size);
+        }
+    }
+    close(fd);
+    return found;
+}
+
+/* pythonfmu 0.7 keeps its interpreter state in a static std::shared_ptr and also clears that pointer from an ELF
+ * destructor (finalizePythonInterpreter).  At exit the shared_ptr's own static destructor runs first and frees the
+ * state, then the ELF destructor assigns to the destroyed shared_ptr and decrements a count inside the freed block:
+ * a write into freed heap memory that, when the block sits in one of malloc's bins, breaks its list ("corrupted
+ * double-linked list", or a segmentation fault later).  The shim calls finalizePythonInterpreter itself from an exit
+ * handler registered after pythonfmu's library was loaded, so it runs before that library's static destructors:
+ * the state is released once, normally, and the two later calls find an empty pointer. */
+static void finalize_before_pythonfmus_destructors(void) {
+    if (pythonfmu_finalize) pythonfmu_finalize();
 }
 
 static void *resolve(const char *name) {
