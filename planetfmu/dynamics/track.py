@@ -514,18 +514,7 @@ class ModalTrack:
         return np.add.reduceat(integral, first, axis=0) / np.diff(edges)[:, None]
 
     def step(self, duration: float, input_speed: float, input_torque: float) -> np.ndarray:
-        """Advance by ``duration`` (s) and return the outputs at its end.
-
-        The fast path for co-simulation, one communication step per call: the
-        same result as ``advance(duration, ..., sample_times=[duration])``,
-        in the order of :func:`output_names`.
-
-        Raises
-        ------
-        InputError
-            For a negative or non-finite step or invalid inputs, or a speed at
-            which the free vibration does not decay; nothing changes then.
-        """
+        """:meth:`Engine.step <planetfmu.dynamics.engine.Engine.step>` on this track's modal data."""
         _check_finite("duration", duration)
         if duration < 0:
             raise InputError(f"duration must be >= 0 s, got {duration!r}")
@@ -562,18 +551,7 @@ class ModalTrack:
         return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque
 
     def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
-        """Advance by ``duration`` (s); return the exact output means over its ``intervals`` equal parts.
-
-        The fast path of ``advance(duration, ..., mean_edges=...)`` for
-        acquisition one communication step at a time; rows are intervals,
-        columns as :func:`output_names`.
-
-        Raises
-        ------
-        InputError
-            For a bad interval count or step, invalid inputs, or a speed at
-            which the free vibration does not decay; nothing changes then.
-        """
+        """:meth:`Engine.step_means <planetfmu.dynamics.engine.Engine.step_means>` on this track's modal data."""
         if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
             raise InputError(f"intervals must be an integer >= 1, got {intervals!r}")
         require_positive("duration", duration, "s")
