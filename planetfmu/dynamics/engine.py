@@ -197,19 +197,6 @@ class Engine:
         self._block_left = math.inf
         self._held = math.inf
 
-    def _interpolating_tracks(self, speed: float, torque: float):
-        """Tracks and weights on the nodes around ``speed``, not yet seeded (may raise)."""
-        j, w = bracket(speed * self._carrier_ratio)
-        f = mesh_frequency_of(self.gearset, speed * self._carrier_ratio)
-        nodes = (j,) if w == 0 else (j, j + 1)
-        data = [d.retimed(f) for d in self._node_data(nodes)]  # refuses before anything changes
-        lead = self._tracks[0]
-        tracks = [ModalTrack(self, (lambda s, d=d: d), speed, torque, lead._phase_sum, lead._time_sum) for d in data]
-        for track in tracks:
-            track._segment, track._cycle = lead._segment, lead._cycle
-        weights = np.array([1.0]) if w == 0 else np.array([1.0 - w, w])
-        return tracks, weights, nodes
-
     def _hold_inputs(self, speed, torque) -> None:
         """Check and apply new inputs (rad/s, N*m) at the current instant; refusals change nothing."""
         if speed == self.input_speed and torque == self.input_torque:
@@ -225,21 +212,15 @@ class Engine:
             return
         if self._retime(speed, torque):
             return
-        try:
-            tracks, weights, nodes = self._interpolating_tracks(speed, torque)
-        except UnstableOperatingPoint:
-            # A node is unstable: judge the speed itself, and integrate it exactly if it is stable.
-            self.dynamics(speed)  # refuses, naming this speed, if it is unstable too
-            x = self.physical_state()
-            track = self._tracks[0]
-            track.dynamics = self.dynamics
-            track._set_dynamics(speed, torque)
-            track.set_physical_state(x)
-            self._use_exact(track)
+        # The nodes around the new speed, or (a node unstable) its exact data; may refuse.
+        data, weights, nodes, exact = self._block_plan(speed)
+        if not exact:
+            f = mesh_frequency_of(self.gearset, speed * self._carrier_ratio)
+            data = [d.retimed(f) for d in data]
+        tracks = self._seeded_tracks(data, exact, self.physical_state(), speed, torque, self._tracks[0])
+        if exact:
+            self._use_exact(tracks[0])
             return
-        x = self.physical_state()
-        for track in tracks:
-            track.set_physical_state(x)
         self._tracks, self._weights, self._nodes_used = tracks, weights, nodes
         self._block_left, self._held = BLOCK, 0.0
 
