@@ -189,34 +189,23 @@ def test_a_refused_step_stays_fmi2discard(shimmed):
         slave.freeInstance()
 
 
-SIX_BAD_INSTANCES = """
-import sys
-from planetfmu.errors import FmuError
-from planetfmu.masters.fmu_instance import FmuInstance
+def _soak_script() -> str:
+    """The six-bad-instances process of benchmarks/soak.py (argv: FMU, unzipped folder, expected status)."""
+    import importlib.util
 
-for k, (name, value) in enumerate([("sun_mass", -1.0), ("ring_teeth", 95), ("planet_mass", 0.0)] * 2):
-    instance = FmuInstance(sys.argv[1], f"bad{k}", unzipped=sys.argv[2])
-    try:
-        instance.call(instance.fmu.setupExperiment, None, 0.0)
-        instance.call(instance.fmu.enterInitializationMode)
-        instance.set({name: value})
-        instance.call(instance.fmu.exitInitializationMode)
-    except FmuError as error:
-        assert "status 3" in str(error), error
-    else:
-        raise AssertionError("initialisation did not fail")
-    finally:
-        instance.close()
-print("six refused", flush=True)
-"""  # and then the ordinary interpreter exit: no os._exit
+    spec = importlib.util.spec_from_file_location("soak", Path(__file__).resolve().parent.parent / "benchmarks" / "soak.py")
+    soak = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(soak)
+    return soak.SIX_BAD_INSTANCES  # then the ordinary interpreter exit: no os._exit
 
 
 @pytest.mark.slow
 def test_processes_with_six_bad_instances_exit_cleanly(shimmed):
     path, unzipped = shimmed["gearbox"]
+    script = _soak_script()
     codes = []
     for _ in range(20):
-        run = subprocess.run([sys.executable, "-c", SIX_BAD_INSTANCES, str(path), str(unzipped)],
+        run = subprocess.run([sys.executable, "-c", script, str(path), str(unzipped), "3"],
                              capture_output=True, text=True, timeout=120, check=False)
         assert "six refused" in run.stdout, run.stderr[-2000:]
         codes.append(run.returncode)
