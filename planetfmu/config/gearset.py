@@ -212,6 +212,9 @@ class Sensor:
 class Errors:
     """Manufacturing errors that break the gear set's cyclic symmetry.
 
+    docs/faults.md ('Manufacturing errors') gives the model of each; all zero
+    (the default) is the healthy gear set bit for bit.
+
     Parameters
     ----------
     planet_position : tuple of float
@@ -220,14 +223,52 @@ class Errors:
         carrier.  The TOML file gives them in degrees (``planet_position_deg``).
         It moves the planet's mesh geometry and its mesh phasing
         (docs/faults.md, 'Manufacturing errors') and the transducer's view of it.
+    sun_eccentricity : float
+        Run-out of the sun (m), >= 0: the distance of its pitch circle's centre
+        from its axis of rotation.  The offset turns with the sun, once per
+        sun revolution relative to the carrier.
+    sun_eccentricity_angle : float
+        Direction of that offset at mesh phase 0 (rad; t = 0 unless the engine
+        starts at another phase), in the carrier frame from
+        planet 1's nominal direction towards planet 2's.  TOML: degrees
+        (``sun_eccentricity_angle_deg``).
+    carrier_eccentricity : float
+        Run-out of the carrier (m), >= 0: the distance of the centre of its
+        planet-pin circle from its axis of rotation.  The offset is fixed on
+        the carrier, so a fixed transducer sees it once per carrier revolution.
+    carrier_eccentricity_angle : float
+        Direction of that offset on the carrier (rad), from planet 1's nominal
+        direction towards planet 2's.  TOML: degrees.
+    sun_planet_transmission_error, ring_planet_transmission_error : tuple of float
+        Amplitude (m), >= 0, of the first mesh harmonic of the static
+        transmission error of each planet's sun (ring) mesh, N values or none;
+        the TOML file also takes one number for every planet.  The error is
+        e = amplitude*sin(2*pi*local mesh phase), in phase with the mesh's own
+        tooth engagement (docs/faults.md).
     """
 
     planet_position: tuple[float, ...] = ()
+    sun_eccentricity: float = 0.0
+    sun_eccentricity_angle: float = 0.0
+    carrier_eccentricity: float = 0.0
+    carrier_eccentricity_angle: float = 0.0
+    sun_planet_transmission_error: tuple[float, ...] = ()
+    ring_planet_transmission_error: tuple[float, ...] = ()
 
     @property
     def symmetric(self) -> bool:
-        """True when no error breaks the cyclic symmetry (all zero or none given)."""
+        """True when the planets sit at their nominal angles (no position error, or all zero)."""
         return not any(self.planet_position)
+
+    @property
+    def displacement(self) -> bool:
+        """True when an eccentricity or a transmission error excites the meshes (docs/faults.md)."""
+        return bool(
+            self.sun_eccentricity
+            or self.carrier_eccentricity
+            or any(self.sun_planet_transmission_error)
+            or any(self.ring_planet_transmission_error)
+        )
 
 
 def _table1_sun() -> Body:
@@ -460,6 +501,31 @@ def _problems(gs: GearSet) -> list[Problem]:
                 problems.append(Problem(
                     f"errors.planet_position_deg[{k}]",
                     f"must be smaller than half the planet spacing ({180 / g.planets:g} deg), got {math.degrees(value):g} deg"))
+    problems.extend(_displacement_error_problems(gs.errors, g.planets if ok_planets else None))
+    return problems
+
+
+def _displacement_error_problems(errors: Errors, planets: int | None) -> list[Problem]:
+    """The rules the eccentricities and transmission errors of ``errors`` break (``planets``: N, if valid)."""
+    problems = []
+    for name in ("sun_eccentricity", "carrier_eccentricity"):
+        problem = number_problem(f"errors.{name}", getattr(errors, name), nonnegative=True)
+        if problem:
+            problems.append(problem)
+        problem = number_problem(f"errors.{name}_angle_deg", getattr(errors, f"{name}_angle"))
+        if problem:
+            problems.append(problem)
+    for name in ("sun_planet_transmission_error", "ring_planet_transmission_error"):
+        values = getattr(errors, name)
+        if not isinstance(values, tuple):
+            problems.append(Problem(f"errors.{name}", f"must be a tuple of N amplitudes (m; the TOML file also takes one number), got {values!r}"))
+            continue
+        if values and planets is not None and len(values) != planets:
+            problems.append(Problem(f"errors.{name}", f"must give one amplitude per planet ({planets}), got {len(values)}"))
+        for k, value in enumerate(values, start=1):
+            problem = number_problem(f"errors.{name}[{k}]", value, nonnegative=True)
+            if problem:
+                problems.append(problem)
     return problems
 
 

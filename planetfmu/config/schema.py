@@ -129,22 +129,67 @@ def _faults_from_list(tables: Any, problems: list) -> tuple[ToothFault, ...]:
     return tuple(faults)
 
 
-ERROR_KEYS = ("planet_position_deg",)
+ERROR_KEYS = (
+    "planet_position_deg",
+    "sun_eccentricity",
+    "sun_eccentricity_angle_deg",
+    "carrier_eccentricity",
+    "carrier_eccentricity_angle_deg",
+    "sun_planet_transmission_error",
+    "ring_planet_transmission_error",
+)
+_AMPLITUDE_KEYS = ("sun_planet_transmission_error", "ring_planet_transmission_error")
 
 
-def _errors_from_table(table: Any, problems: list) -> Errors:
-    """The ``[errors]`` table as Errors (angles from degrees); wrong keys and types go to ``problems``."""
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _errors_from_table(table: Any, problems: list) -> dict[str, Any]:
+    """The ``[errors]`` table as Errors fields (SI; angles from degrees); wrong keys and types go to ``problems``.
+
+    Lengths are in metres; a transmission error amplitude is one number (every
+    planet) or a list of N.
+    """
     if not isinstance(table, dict):
         problems.append("[errors] must be a table")
-        return Errors()
+        return {}
     for key in table:
         if key not in ERROR_KEYS:
             problems.append(f"unknown key {key!r} in [errors] (known: {', '.join(ERROR_KEYS)})")
+    values: dict[str, Any] = {}
     angles = table.get("planet_position_deg", [])
-    if not isinstance(angles, list) or not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in angles):
+    if not isinstance(angles, list) or not all(_is_number(a) for a in angles):
         problems.append(Problem("errors.planet_position_deg", f"must be a list of numbers (deg), got {angles!r}"))
-        return Errors()
-    return Errors(planet_position=tuple(float(a) * DEG for a in angles))
+    else:
+        values["planet_position"] = tuple(float(a) * DEG for a in angles)
+    for name in ("sun_eccentricity", "carrier_eccentricity"):
+        for key, field_name, factor, unit in ((name, name, 1.0, "m"), (f"{name}_angle_deg", f"{name}_angle", DEG, "deg")):
+            if key not in table:
+                continue
+            if _is_number(table[key]):
+                values[field_name] = float(table[key]) * factor
+            else:
+                problems.append(Problem(f"errors.{key}", f"must be a number ({unit}), got {table[key]!r}"))
+    for key in _AMPLITUDE_KEYS:
+        if key not in table:
+            continue
+        given = table[key]
+        if _is_number(given):
+            values[key] = float(given)  # one amplitude for every planet: expanded below
+        elif isinstance(given, list) and all(_is_number(a) for a in given):
+            values[key] = tuple(float(a) for a in given)
+        else:
+            problems.append(Problem(f"errors.{key}", f"must be a number or a list of numbers (m), got {given!r}"))
+    return values
+
+
+def _expand_amplitudes(values: dict[str, Any], planets: Any) -> Errors:
+    """Errors from the parsed ``[errors]`` values, one transmission error amplitude expanded to each of N planets."""
+    for key in _AMPLITUDE_KEYS:
+        if isinstance(values.get(key), float):
+            values[key] = (values[key],) * (planets if isinstance(planets, int) and planets > 0 else 1)
+    return Errors(**values)
 
 
 def _fault_to_dict(fault: ToothFault) -> dict[str, Any]:
@@ -162,7 +207,7 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
     problems: list[str] = []
     data = dict(data)
     faults = _faults_from_list(data.pop("fault"), problems) if "fault" in data else ()
-    errors = _errors_from_table(data.pop("errors"), problems) if "errors" in data else Errors()
+    error_values = _errors_from_table(data.pop("errors"), problems) if "errors" in data else {}
     sections = _flatten_sections(data, problems)
     defaults = GearSet()
     parts: dict[str, Any] = {}
@@ -186,6 +231,7 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
             else:
                 problems.append(Problem(f"{section}.{key}", f"must be a number, got {value!r}"))
         parts[attr] = dataclasses.replace(getattr(defaults, attr), **changes)
+    errors = _expand_amplitudes(error_values, parts["geometry"].planets)
     try:
         gearset = GearSet(**parts, faults=faults, errors=errors)
     except ConfigError as error:
@@ -241,6 +287,22 @@ def gearset_to_dict(gs: GearSet) -> dict[str, Any]:
         out[section] = values
     if gs.faults:
         out["fault"] = [_fault_to_dict(fault) for fault in gs.faults]
-    if gs.errors.planet_position:
-        out["errors"] = {"planet_position_deg": [float(a) / DEG for a in gs.errors.planet_position]}
+    errors = _errors_to_dict(gs.errors)
+    if errors:
+        out["errors"] = errors
+    return out
+
+
+def _errors_to_dict(errors: Errors) -> dict[str, Any]:
+    """The non-default manufacturing errors in the TOML schema's units."""
+    out: dict[str, Any] = {}
+    if errors.planet_position:
+        out["planet_position_deg"] = [float(a) / DEG for a in errors.planet_position]
+    for name in ("sun_eccentricity", "carrier_eccentricity"):
+        if getattr(errors, name) or getattr(errors, f"{name}_angle"):
+            out[name] = float(getattr(errors, name))
+            out[f"{name}_angle_deg"] = float(getattr(errors, f"{name}_angle")) / DEG
+    for name in _AMPLITUDE_KEYS:
+        if getattr(errors, name):
+            out[name] = [float(a) for a in getattr(errors, name)]
     return out
