@@ -26,3 +26,21 @@ def relative_rms(actual, expected) -> float:
     actual, expected = np.atleast_2d(np.asarray(actual).T).T, np.atleast_2d(np.asarray(expected).T).T
     scale = np.mean(expected**2, axis=0)
     return float(np.max(np.sqrt(np.mean((actual - expected) ** 2, axis=0) / np.where(scale > 0, scale, 1.0))))
+
+
+def gearbox_ring_acc_y(fmu, parameters: dict, steps: int = 200, step: float = 2e-5) -> np.ndarray:
+    """ring_acc_y (m/s^2) after each of ``steps`` steps of ``step`` (s) of the gearbox FMU at ``fmu``,
+    initialised with ``parameters`` (raises FmuError if the FMU refuses them)."""
+    from planetfmu.masters.fmu_instance import FmuInstance
+
+    instance = FmuInstance(fmu, "gearbox")
+    try:
+        instance.initialise(parameters)
+        ref = instance.refs(["ring_acc_y"])[0]
+        out = []
+        for k in range(steps):
+            instance.call(instance.fmu.doStep, k * step, step)
+            out.append(instance.fmu.getReal([ref])[0])
+        return np.array(out)
+    finally:
+        instance.close()

@@ -22,6 +22,7 @@ from planetfmu.dynamics.kinematics import kinematics
 from planetfmu.dynamics.mesh_schedule import MeshSchedule
 from planetfmu.errors import ConfigError
 from planetfmu.runs.batch import simulate
+from fmu_cases import gearbox_ring_acc_y
 
 PAPER = GearSet()
 # A second gear set, with an odd planet count and (Zs + Zr)/N = 30: Zs = 21, Zp = 24, Zr = 69, N = 3.
@@ -345,8 +346,7 @@ def test_the_gearbox_fmu_exposes_each_faults_tooth_severity_and_extent(tmp_path)
 
     from planetfmu.errors import FmuError
     from planetfmu.fmi.build import build_fmus
-    from planetfmu.masters.fmu_instance import FmuInstance
-
+    
     faulty = dataclasses.replace(PAPER, faults=(ToothFault("sun", 4, "crack", 0.3),
                                                 ToothFault("planet", 2, "spall", 0.2, planet=3, extent=0.5, flank="ring")))
     built = build_fmus(faulty, tmp_path / "fmus")
@@ -355,18 +355,8 @@ def test_the_gearbox_fmu_exposes_each_faults_tooth_severity_and_extent(tmp_path)
     assert {"fault_1_tooth", "fault_1_severity", "fault_2_tooth", "fault_2_severity", "fault_2_extent"} <= names
     assert "fault_1_extent" not in names
 
-    def run(parameters, steps=200):
-        instance = FmuInstance(built.gearbox, "faulty")
-        try:
-            instance.initialise(parameters)
-            out = []
-            ref = instance.refs(["ring_acc_y"])[0]
-            for k in range(steps):
-                instance.call(instance.fmu.doStep, k * 2e-5, 2e-5)
-                out.append(instance.fmu.getReal([ref])[0])
-            return np.array(out)
-        finally:
-            instance.close()
+    def run(parameters):
+        return gearbox_ring_acc_y(built.gearbox, parameters)
 
     # Severity 0 on both: the healthy gear set, as the library runs it.
     healthy = simulate(PAPER, duration=201 * 2e-5, antialias=False).ring_acc_y[1:]
@@ -425,13 +415,14 @@ def test_a_long_fault_period_keeps_fewer_speeds_in_memory():
 
 
 @pytest.mark.parametrize("master", ["libcosim", "fmi3"])
-def test_faults_and_position_errors_reach_every_master(tmp_path, master):
-    # The build's gear set (faults, position errors) travels in the FMUs' resources to any master.
+def test_faults_and_errors_reach_every_master(tmp_path, master):
+    # The build's gear set (faults, position and displacement errors) travels in the FMUs' resources to any master.
     pytest.importorskip("libcosimpy" if master == "libcosim" else "pythonfmu3")
     from planetfmu.runs.record import Record
 
-    gearset = dataclasses.replace(PAPER, faults=(ToothFault("sun", 3, "crack", 0.3),),
-                                  errors=Errors(planet_position=(0.0, math.radians(0.2), 0.0, 0.0)))
+    errors = Errors(planet_position=(0.0, math.radians(0.2), 0.0, 0.0), sun_eccentricity=3e-6,
+                    carrier_eccentricity=2e-6, ring_planet_transmission_error=(1e-6,) * 4)
+    gearset = dataclasses.replace(PAPER, faults=(ToothFault("sun", 3, "crack", 0.3),), errors=errors)
     options = dict(duration=0.006, antialias=False)
     if master == "fmi3":
         from planetfmu.masters.fmi3_master import iter_run

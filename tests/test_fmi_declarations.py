@@ -68,7 +68,11 @@ for _body in ("sun", "planet", "ring", "carrier"):
 for _mesh in ("sun_planet", "ring_planet"):
     EXPECTED_UNIT_OF.update({f"mesh_{_mesh}_stiffness_max": "N/m", f"mesh_{_mesh}_stiffness_min": "N/m",
                              f"mesh_{_mesh}_contact_ratio": "1"})
+for _member in ("sun", "carrier"):
+    EXPECTED_UNIT_OF.update({f"errors_{_member}_eccentricity": "m", f"errors_{_member}_eccentricity_angle": "rad"})
 for _i in range(1, 5):
+    EXPECTED_UNIT_OF.update({f"errors_sun_planet_transmission_error_{_i}": "m",
+                             f"errors_ring_planet_transmission_error_{_i}": "m"})
     EXPECTED_UNIT_OF.update({f"v_{_i}": "m/s2", f"sun_mesh_force_{_i}": "N", f"ring_mesh_force_{_i}": "N",
                              f"mf_{_i}": "1/m"})
 

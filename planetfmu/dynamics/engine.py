@@ -42,6 +42,9 @@ __all__ = ["Engine", "Samples", "START_STATES", "output_names"]
 START_STATES = ("periodic", "static", "rest")
 _CACHE_SIZE = 16  # speeds of modal data kept per cache (exact speeds, interpolation nodes) ...
 _CACHE_BYTES = 256 * 2**20  # ... or fewer, when a fault's period makes each large (at least two)
+# The torque the displacement errors need is found from samples 0.5 us apart (SpeedDynamics.separation_torque):
+# a margin for the force between samples (0.2 % measured, for a sun run-out at the paper's speed).
+_SEPARATION_MARGIN = 1.02
 
 
 class Engine:
@@ -54,7 +57,10 @@ class Engine:
     start : {"periodic", "static", "rest"}
         Initial state: the periodic steady state at the initial speed and
         torque (default; static equilibrium of the current stiffness at zero
-        speed), the static equilibrium at mean mesh stiffness, or all zero.
+        speed; with displacement errors, their steady response included),
+        the static equilibrium at mean mesh stiffness, or at rest in the
+        static deflection of the current stiffness.  ``static`` and ``rest``
+        leave out the displacement errors' response: it starts as a transient.
     input_speed : float, optional
         Initial sun speed (rad/s), default the gear set's operating point.
     input_torque : float, optional
@@ -114,12 +120,15 @@ class Engine:
         self._refused: dict[float, UnstableOperatingPoint] = {}  # recent speeds the stability check refused
         self._nodes: OrderedDict[int, SpeedDynamics] = OrderedDict()
         # The segment maps dominate a speed's memory: S complex (m, m) matrices.
-        self._speed_bytes = self.schedule.segments * self.state_size**2 * 16
+        self._speed_bytes = self.schedule.segments * self.reduced.modal_size**2 * 16
+        self._separation: dict[tuple, tuple[float, str]] = {}  # torque needed per data set (_check_separation)
+        self._spare: OrderedDict[tuple, SpeedDynamics] = OrderedDict()  # built for that check, not yet used
         self._cache_size = max(2, min(_CACHE_SIZE, _CACHE_BYTES // self._speed_bytes))
         speed = gearset.operation.input_speed if input_speed is None else input_speed
         torque = gearset.operation.input_torque if input_torque is None else input_torque
         _check_inputs(speed, torque)
         require_finite("mesh_phase", mesh_phase)
+        self._check_separation((float(speed),), float(torque), exact=True)
         # Phase and time are sums of many small steps: compensated summation keeps
         # a step-by-step run on the same switching instants as one long call.
         track = ModalTrack(self, self.dynamics, float(speed), float(torque), (float(mesh_phase), 0.0), (0.0, 0.0))
@@ -131,6 +140,8 @@ class Engine:
             x = np.zeros(self.state_size)
             x[:nr] = np.linalg.solve(self.reduced.reduce_matrix(self.model.mean_stiffness), self.reduced._load) * float(torque)
             track.set_physical_state(x)
+        elif self.reduced.excitation is not None:  # "rest": the static deflection of the segment, as without errors
+            track.set_physical_state(track._dyn.xeq[track._segment][: self.state_size] * float(torque))
 
     # ----- modal data -------------------------------------------------------------
     def dynamics(self, input_speed: float) -> SpeedDynamics:
@@ -157,7 +168,8 @@ class Engine:
         built = {}
         for index in indices:
             if index not in self._nodes:
-                built[index] = self._build(speeds[index])
+                spare = self._spare.pop(("node", index), None)
+                built[index] = spare if spare is not None else self._build(speeds[index])
         data = []
         for index in indices:
             if index in built:
@@ -174,7 +186,8 @@ class Engine:
         if dyn is not None:
             cache.move_to_end(key)
             return dyn
-        dyn = self._build(input_speed)
+        dyn = self._spare.pop(("exact", key), None) if cache is self._cache else None
+        dyn = dyn if dyn is not None else self._build(input_speed)
         cache[key] = dyn
         if len(cache) > self._cache_size:
             cache.popitem(last=False)
@@ -193,6 +206,74 @@ class Engine:
             raise
         return dyn
 
+    def _check_separation(self, speeds, torque: float, exact: bool | None = None) -> None:
+        """Refuse ``torque`` (N*m) if the displacement errors would separate teeth at one of ``speeds`` (rad/s).
+
+        The torque needed (:meth:`SpeedDynamics.separation_torque`) is judged
+        on the modal data the engine will run on: the speed's own (with
+        ``exact_speed``, ``exact=True``, the held speed when the engine is
+        exact, or where a node is unstable), else the interpolation nodes
+        around it (the larger of the two).  It is kept per data set,
+        so a speed that changes every step costs nothing more; data built for
+        the check wait in :attr:`_spare` and enter the caches only when used,
+        so a refusal leaves the caches as they were.
+
+        Raises
+        ------
+        InputError
+            Naming the torque needed, the speed and the mesh.
+        """
+        if self.reduced.excitation is None:
+            return
+        for speed in speeds:
+            if exact is None:
+                held_exact = hasattr(self, "_tracks") and speed == self.input_speed and not self.interpolating
+                use_exact = self.exact_speed or held_exact
+            else:
+                use_exact = self.exact_speed or exact
+            if use_exact:
+                keys = [("exact", speed)]
+            else:
+                j, w = bracket(speed * self._carrier_ratio)
+                keys = [("node", j)] if w == 0 else [("node", j), ("node", j + 1)]
+            needs = []
+            for key in keys:
+                if key not in self._separation:
+                    try:
+                        dyn = self._data_for_check(key, speed)
+                    except UnstableOperatingPoint:
+                        if key[0] == "exact":
+                            raise
+                        key = ("exact", speed)  # the engine would run on the speed's own data
+                        dyn = self._data_for_check(key, speed)
+                    if len(self._separation) > 4 * _CACHE_SIZE:
+                        self._separation.pop(next(iter(self._separation)))
+                    self._separation[key] = dyn.separation_torque()
+                needs.append(self._separation[key])
+            need, mesh = max(needs)
+            need *= _SEPARATION_MARGIN
+            if abs(torque) < need:
+                per_torque = self.model.static_mesh_force_per_torque
+                raise InputError(
+                    f"input_torque = {torque:g} N*m is too low for the gear set's displacement errors "
+                    f"(eccentricity, transmission error) at {speed:g} rad/s: they would unload the {mesh} "
+                    f"(a negative mesh force: its teeth would separate, which the linear model does not represent); "
+                    f"give |input_torque| >= {need:.4g} N*m (a static mesh force of {need * per_torque:.4g} N) or "
+                    f"smaller errors (docs/faults.md, 'Displacement errors')"
+                )
+
+    def _data_for_check(self, key: tuple, speed: float) -> SpeedDynamics:
+        """The modal data of ``key`` (("node", j) or ("exact", speed)), cached, or built into :attr:`_spare`."""
+        kind, index = key
+        cache = self._nodes if kind == "node" else self._cache
+        if index in cache:
+            return cache[index]
+        if key not in self._spare:
+            self._spare[key] = self._build(index * NODE_SPACING / self._carrier_ratio if kind == "node" else speed)
+            if len(self._spare) > 4:
+                self._spare.popitem(last=False)
+        return self._spare[key]
+
     # ----- modes: one exact track, or two interpolating ones ------------------------
     def _use_exact(self, track: ModalTrack) -> None:
         self._tracks = [track]
@@ -207,6 +288,7 @@ class Engine:
             return
         _check_inputs(speed, torque)
         speed, torque = float(speed), float(torque)
+        self._check_separation((speed,), torque)
         if speed == self.input_speed:
             for track in self._tracks:
                 track._change_inputs(speed, torque)
@@ -417,6 +499,7 @@ class Engine:
         # Every part is checked, and every modal data set built (or refused), before anything changes.
         parsed = [ModalTrack.blank(self, None).parse_state(track_state) for track_state in track_states]
         speed, torque = parsed[0][1], parsed[0][2]
+        self._check_separation((speed,), torque, exact=not state.get("nodes"))
         if any(p[1:] != parsed[0][1:] for p in parsed[1:]):
             raise InputError("not an engine state: its tracks hold different inputs, segments or clocks")
         if nodes:
@@ -491,6 +574,7 @@ class Engine:
             duration, self.input_speed if input_speed is None else input_speed,
             self.input_torque if input_torque is None else input_torque, sample_times, mean_edges,
         )
+        self._check_separation((speed,), torque)
         self._prepare_hold(speed, duration)
         self._hold_inputs(speed, torque)
         if len(self._tracks) == 1 and self._block_left == math.inf:
@@ -623,6 +707,7 @@ class Engine:
         sample_times, mean_edges = check_sampling(sample_times, mean_edges, duration)
         blocks = profile_blocks(profile, SPREAD / self._carrier_ratio * scale, scale)
         end_speed = profile.end_rate / scale
+        self._check_separation([speed for _, _, speed in blocks] + [end_speed], torque)
         # Every modal data set the call needs, built (or refused) before anything changes.  Kept for
         # the loop below unless they would not fit the caches' memory (a fault's long period):
         # then only checked here, and fetched again (from the caches, or built) block by block.
@@ -637,6 +722,10 @@ class Engine:
         parts, pieces = [], []
         for (a, b, speed), plan in zip(blocks, plans):
             data, weights, _, exact = plan if plan is not None else self._block_plan(speed)
+            if not exact and self.reduced.excitation is not None:
+                # The tracks' structural data may be a node's, but the exciters must turn at the block's
+                # mean mesh frequency: their phase is the mesh phase's (.excitation).
+                data = [d.retimed(speed * scale) for d in data]
             tracks = self._seeded_tracks(data, exact, x, speed, torque, lead)
             sub = profile.between(a, b)
             if sample_times is not None:
@@ -720,6 +809,7 @@ class Engine:
             raise InputError(f"duration must be >= 0 s, got {duration!r}")
         if input_speed != self.input_speed or input_torque != self.input_torque:
             _check_inputs(input_speed, input_torque)  # before _prepare_hold builds anything
+            self._check_separation((float(input_speed),), float(input_torque))
         self._prepare_hold(input_speed, duration)
         self._hold_inputs(input_speed, input_torque)
         for start, length in self._walk(duration):
@@ -747,6 +837,7 @@ class Engine:
         require_positive("duration", duration, "s")
         if input_speed != self.input_speed or input_torque != self.input_torque:
             _check_inputs(input_speed, input_torque)  # before _prepare_hold builds anything
+            self._check_separation((float(input_speed),), float(input_torque))
         self._prepare_hold(input_speed, duration)
         self._hold_inputs(input_speed, input_torque)
         if len(self._tracks) == 1 and self._block_left == math.inf:

@@ -20,13 +20,25 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["grid_points", "grid_means", "uniform_grid", "MAX_TABLE"]
+__all__ = ["grid_points", "grid_means", "uniform_grid", "integrate_growth", "MAX_TABLE"]
 
 #: Longest table of exp(lambda*n*dt) kept per segment (rows); longer spans take the general path.
 MAX_TABLE = 1024
 _TABLES = 32  # tables kept per modal data set (one per grid spacing in use)
 _FEW_EVENTS = 48  # up to this many events, one batched product beats one product per segment
 _LONG_SPAN = 24  # grid points per event from which one real product per event beats forming the modal amplitudes
+
+
+def integrate_growth(difference: np.ndarray, lam: np.ndarray, width) -> np.ndarray:
+    """The integral (exp(lam*b) - exp(lam*a))/lam (s) from its numerator ``difference``.
+
+    Where lam = 0 (the exciter of a constant error, or every exciter at rest;
+    .excitation) the integral is the width b - a, ``width`` (broadcast).
+    """
+    zero = lam == 0
+    if not np.any(zero):
+        return difference / lam
+    return np.where(zero, width, difference / np.where(zero, 1.0, lam))
 
 
 def uniform_grid(values: np.ndarray) -> tuple[float, float] | None:
@@ -65,7 +77,7 @@ def _table(dyn, spacing: float, rows: int, kind: str) -> np.ndarray | None:
         n = np.arange(size) * spacing
         table = np.exp(n[None, :, None] * lam[:, None, :])
         if kind == "means":
-            table = table * (np.expm1(lam * spacing) / lam)[:, None, :]
+            table = table * integrate_growth(np.expm1(lam * spacing), lam, spacing)[:, None, :]
         if len(tables) >= _TABLES:
             tables.pop(next(iter(tables)))
         tables[key] = table
@@ -190,7 +202,8 @@ def grid_means(dyn, torque, start, spacing, count, duration, event_times, event_
         segs = event_segs[e]
         lam = dyn.pad_lam[segs]
         states = np.take_along_axis(event_states[e], dyn.pad_index[segs], axis=1) * dyn.pad_weight[segs]
-        grow = (np.exp((b - event_times[e])[:, None] * lam) - np.exp((a - event_times[e])[:, None] * lam)) / lam
+        grow = integrate_growth(np.exp((b - event_times[e])[:, None] * lam) - np.exp((a - event_times[e])[:, None] * lam),
+                                lam, (b - a)[:, None])
         piece = np.einsum("pw,pwo->po", states * grow, dyn.pad_out[segs]).real
         piece += (b - a)[:, None] * (dyn.out_eq[segs] * torque)
         interval = np.clip(np.floor(((a + b) / 2 - start) / spacing).astype(np.int64), 0, count - 1)

@@ -38,7 +38,7 @@ import numpy as np
 from ..config import GearSet
 from ..config.faults import fault_period
 
-__all__ = ["MeshSchedule", "FaultWindow", "fault_windows"]
+__all__ = ["MeshSchedule", "FaultWindow", "fault_windows", "mesh_offsets"]
 
 # Switching phases closer than this (mesh cycles) are one switching instant.
 _SAME_PHASE = 1e-12
@@ -153,17 +153,7 @@ class MeshSchedule:
     def from_gearset(cls, gearset: GearSet) -> "MeshSchedule":
         g = gearset.geometry
         n = g.planets
-        planet = np.arange(n)
-        # Exact rational offsets, then one division, so equal phases compare equal.
-        sun_offsets = np.mod(-g.sun_teeth * planet, n) / n
-        ring_offsets = np.mod(g.ring_teeth * planet, n) / n
-        if not gearset.errors.symmetric:
-            # Planet position errors: planet n at psi_n, so its meshes lag (sun) and lead (ring) by
-            # Zs*psi_n/(2*pi) and Zr*psi_n/(2*pi) cycles (Parker & Lin 2004, for any planet angles).
-            turns = np.array(gearset.planet_angles()) / (2 * np.pi)
-            sun_offsets = np.mod(-g.sun_teeth * turns, 1.0)
-            ring_offsets = np.mod(g.ring_teeth * turns, 1.0)
-        offsets = np.concatenate([sun_offsets, ring_offsets])
+        offsets = mesh_offsets(gearset)
         eps = np.repeat([gearset.contact_ratio("sun_planet"), gearset.contact_ratio("ring_planet")], n)
         double = eps - 1.0
         kmax = np.repeat([gearset.sun_planet.stiffness_max, gearset.ring_planet.stiffness_max], n)
@@ -191,6 +181,25 @@ class MeshSchedule:
         for array in (offsets, double, kmax, kmin, boundaries, stiffness, states, distinct):
             array.setflags(write=False)
         return cls(offsets, double, kmax, kmin, boundaries, stiffness, period, windows, states, distinct)
+
+
+def mesh_offsets(gearset: GearSet) -> np.ndarray:
+    """Phase of each mesh relative to phi (cycles, in [0, 1)): sun meshes 1..N, then ring meshes 1..N.
+
+    Planet n at psi_n: its sun mesh lags by Zs*psi_n/(2*pi) and its ring mesh
+    leads by Zr*psi_n/(2*pi) cycles (Parker & Lin 2004, for any planet angles).
+    """
+    g = gearset.geometry
+    n = g.planets
+    planet = np.arange(n)
+    # Exact rational offsets, then one division, so equal phases compare equal.
+    sun_offsets = np.mod(-g.sun_teeth * planet, n) / n
+    ring_offsets = np.mod(g.ring_teeth * planet, n) / n
+    if not gearset.errors.symmetric:  # planet position errors
+        turns = np.array(gearset.planet_angles()) / (2 * np.pi)
+        sun_offsets = np.mod(-g.sun_teeth * turns, 1.0)
+        ring_offsets = np.mod(g.ring_teeth * turns, 1.0)
+    return np.concatenate([sun_offsets, ring_offsets])
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ import scipy.linalg
 from ..config import GearSet
 from ..errors import ConfigError, InputError
 from .channels import ChannelLayout
+from .excitation import MeshExcitation
 from .kinematics import carrier_speed as carrier_speed_of
 from .kinematics import mesh_frequency
 from .mesh_schedule import MeshSchedule
@@ -107,6 +108,41 @@ class ReducedModel:
         self.output_count = 2 + 3 * model.planets
         self.layout = ChannelLayout(model.planets)
         self.output_names = self.layout.names
+        # Displacement errors (eccentricities, transmission error): exciter states appended to the
+        # modal state (.excitation); the physical state [r, r'] keeps its size.
+        self.excitation = MeshExcitation.from_gearset(self.gearset, model)
+        self.exciter_count = 0 if self.excitation is None else self.excitation.size
+        self.modal_size = self.state_size + self.exciter_count
+
+    def exciter_forcing(self, mesh_stiffness: np.ndarray) -> np.ndarray:
+        """B (m, e): the state derivative per unit exciter state, x' = A x + B w (1/s^2 in the velocity rows).
+
+        The errors e = C w load each mesh with -k_n e_n along its direction
+        d_n (.excitation).
+        """
+        nr = self.state_size // 2
+        directions = np.vstack([self._sun_vectors, self._ring_vectors])  # (2N, nr)
+        force = -(directions.T * mesh_stiffness) @ self.excitation.coefficients  # (nr, e), N per unit state
+        forcing = np.zeros((self.state_size, self.exciter_count))
+        forcing[nr:] = self._mass_inv @ force
+        return forcing
+
+    def exciter_output_map(self, mesh_stiffness: np.ndarray, forcing: np.ndarray) -> np.ndarray:
+        """He (outputs, e): the outputs per unit exciter state, y = H x + He w + h*torque.
+
+        ``forcing`` is :meth:`exciter_forcing` of the same stiffness.  A mesh's
+        force includes k_n e_n, its error's share of the deflection.
+        """
+        n = self.model.planets
+        nr = self.state_size // 2
+        C = self.excitation.coefficients
+        He = np.zeros((self.output_count, self.exciter_count))
+        He[0:2] = self._ring_xy @ forcing[nr:]
+        He[2 : 2 + n] = mesh_stiffness[:n, None] * C[:n]
+        He[2 + n : 2 + 2 * n] = mesh_stiffness[n:, None] * C[n:]
+        ring = StructuralModel.index("ring", 0)
+        He[2 + 2 * n :] = He[2 + n : 2 + 2 * n] / self.model.mass[ring, ring]
+        return He
 
     def state_matrix(self, mesh_stiffness: np.ndarray, carrier_speed: float, damping: np.ndarray):
         """First-order matrix A of x' = A x + b*torque, and the effective stiffness (N/m), of one segment."""
@@ -249,6 +285,7 @@ class _CycleData:
         self.state_xeq = xeq
         self.lam, self.xeq = lam[state], xeq[state]
         self.V, self.Vinv = BySegment(V, state), BySegment(Vinv, state)
+        self.pairs, self.pair_trans, self.pair_trans_offset = pairs, trans, trans_offset
         self.trans, self.trans_offset = BySegment(trans, pair_of), trans_offset[pair_of]
         multipliers = None
         if self.mesh_frequency > 0:
@@ -330,60 +367,98 @@ class SpeedDynamics:
         self.input_speed = input_speed
         self.carrier_speed = data.carrier_speed
         self.mesh_frequency = data.mesh_frequency
-        m = reduced.state_size
         state = schedule.segment_state
         U = schedule.state_stiffness.shape[0]
         # Per distinct state (data.V.data, data.state_*), then looked up per segment.
-        out_modal = np.empty((U, reduced.output_count, m), complex)
+        out_modal = np.empty((U, reduced.output_count, reduced.state_size), complex)
         out_eq = np.empty((U, reduced.output_count))
         for u in range(U):
             H, h = reduced.output_map(schedule.state_stiffness[u], data.state_matrices[u])
             out_modal[u] = H @ data.V.data[u]
             out_eq[u] = H @ data.state_xeq[u] + h
         data.state_matrices = None  # only needed here
-        self.lam, self.V, self.Vinv, self.xeq = data.lam, data.V, data.Vinv, data.xeq
         self.segment_state = state
-        self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
-        self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
-        self.grid_tables: dict[tuple[str, float], np.ndarray] = {}  # uniform-grid kernels (.grid_outputs)
-        self.out_modal, self.out_eq = BySegment(out_modal, state), out_eq[state]
-        # The state is real, so its modal coordinates come in conjugate pairs:
-        # outputs need one mode of each pair, counted twice, and the real modes.
-        half_modes, half_lam, half_out = [], [], []
-        for u in range(U):
-            imag = data.state_lam[u].imag
-            keep = np.nonzero(imag >= 0)[0]
-            if np.count_nonzero(imag > 0) != np.count_nonzero(imag < 0):
-                raise RuntimeError("eigenvalues of a real state matrix must pair up")
-            half_modes.append(keep)
-            half_lam.append(data.state_lam[u][keep])
-            half_out.append(np.ascontiguousarray((out_modal[u][:, keep] * np.where(imag[keep] > 0, 2.0, 1.0)).T))
-        self.half_modes = [half_modes[u] for u in state]
-        self.half_lam = [half_lam[u] for u in state]
-        self.half_out = [half_out[u] for u in state]
-        # The same, padded to one width so several segments are handled in one call
-        # (padding: lambda 1, weight 0, so it adds nothing).  The state_pad_* arrays are
-        # per distinct state, for tables that would be too large per segment (.grid_outputs).
-        width = max(len(h) for h in half_modes)
-        pad_lam = np.ones((U, width), complex)
-        pad_index = np.zeros((U, width), int)
-        pad_weight = np.zeros((U, width))
-        pad_out = np.zeros((U, width, reduced.output_count), complex)
-        for u in range(U):
-            used = len(half_modes[u])
-            pad_lam[u, :used] = half_lam[u]
-            pad_index[u, :used] = half_modes[u]
-            pad_weight[u, :used] = 1.0
-            pad_out[u, :used] = half_out[u]
-        self.state_pad_lam, self.state_pad_out = pad_lam, pad_out
-        self.pad_lam, self.pad_index, self.pad_weight = pad_lam[state], pad_index[state], pad_weight[state]
-        self.pad_out = BySegment(pad_out, state)
-        self.trans, self.trans_offset = data.trans, data.trans_offset
         self._segment_lengths = schedule.segment_lengths
+        self._pair_of = data.trans.index
+        self._structural = (data.state_lam, data.V.data, data.Vinv.data, data.state_xeq, data.pairs,
+                            data.pair_trans, data.pair_trans_offset, out_modal)
+        self.out_eq = out_eq[state]
+        self._excitation = reduced.excitation
+        self._half_structural = None  # the structural modes' half and padded forms (_half_modes), formed once
+        if self._excitation is not None:
+            # What the exciter modes need from each state, independent of the mesh frequency:
+            # Vinv B W (modal forcing per exciter mode) and He W (outputs per exciter mode).
+            W = self._excitation.eigenvectors
+            forcing, direct = [], []
+            for u in range(U):
+                B = reduced.exciter_forcing(schedule.state_stiffness[u])
+                forcing.append(data.Vinv.data[u] @ (B @ W))
+                direct.append(reduced.exciter_output_map(schedule.state_stiffness[u], B) @ W)
+            self._exciter_parts = (np.array(forcing), np.array(direct))
+        self._assemble()
         self._cycle_maps = None
         if self.mesh_frequency > 0:
             self.durations = data.durations
-            self._cycle_maps = data.maps
+            if self._excitation is None:
+                self._cycle_maps = data.maps  # the exciters' maps are formed on first use (_maps)
+
+    def _assemble(self) -> None:
+        """The modal data the tracks use, at :attr:`mesh_frequency`, and fresh caches of their kernels.
+
+        Without displacement errors these are the structural data.  With them
+        the state is augmented by the exciter states w (.excitation): the
+        system [[A, B], [0, Omega]] of each segment is block triangular, so its
+        modes are the structural ones plus, for each exciter mode mu, the
+        steady response g = Vinv B W / (mu - lambda) carried with it:
+        V' = [[V, V g], [0, W]], V'^-1 = [[Vinv, -g W^-1], [0, W^-1]].  Only g
+        and the mu depend on the mesh frequency, so a retimed copy re-forms
+        only the exciters' parts; V' and V'^-1 are formed per segment on use.
+        """
+        lam, V, Vinv, xeq, pairs, trans, trans_offset, out_modal = self._structural
+        state = self.segment_state
+        exc = self._excitation
+        if self._half_structural is None:
+            self._half_structural = _half_modes(lam, out_modal)
+        half = self._half_structural
+        if exc is not None:
+            forcing, direct = self._exciter_parts
+            U, m = lam.shape
+            e = exc.size
+            mu = exc.eigenvalues(self.mesh_frequency)
+            W, W_inv = exc.eigenvectors, exc.eigenvectors_inverse
+            g = forcing / (mu[None, None, :] - lam[:, :, None])  # (U, m, e)
+            aug_trans = np.zeros((trans.shape[0], m + e, m + e), complex)
+            aug_trans[:, :m, :m] = trans
+            aug_trans[:, :m, m:] = trans @ g[pairs[:, 0]] - g[pairs[:, 1]]
+            aug_trans[:, m:, m:] = np.eye(e)
+            trans_offset = np.concatenate([trans_offset, np.zeros((trans.shape[0], e))], axis=1)
+            exciter_out = out_modal @ g + direct  # (U, outputs, e)
+            out_modal = np.concatenate([out_modal, exciter_out], axis=2)
+            exciter_lam = np.broadcast_to(mu, (U, e))
+            half = _joined(half, _exciter_half_modes(mu, exciter_out), m)
+            lam = np.concatenate([lam, exciter_lam], axis=1)
+            xeq = np.concatenate([xeq, np.zeros((U, e))], axis=1)
+            V = _Augmented(V, V @ g, W, state)
+            Vinv = _Augmented(Vinv, -g @ W_inv, W_inv, state)
+            trans = aug_trans
+            self.exciter_response = BySegment(g, state)  # g per segment: structural modal state per exciter mode
+        else:
+            V, Vinv = BySegment(V, state), BySegment(Vinv, state)
+        self.state_lam = lam
+        self.lam, self.xeq = lam[state], xeq[state]
+        self.V, self.Vinv = V, Vinv
+        self.trans, self.trans_offset = BySegment(trans, self._pair_of), trans_offset[self._pair_of]
+        self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
+        self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
+        self.grid_tables: dict[tuple[str, float], np.ndarray] = {}  # uniform-grid kernels (.grid_outputs)
+        self.out_modal = BySegment(out_modal, state)
+        half_modes, half_lam, half_out, pad_lam, pad_index, pad_weight, pad_out = half
+        self.half_modes = BySegment(half_modes, state)
+        self.half_lam = BySegment(half_lam, state)
+        self.half_out = BySegment(half_out, state)
+        self.state_pad_lam, self.state_pad_out = pad_lam, pad_out
+        self.pad_lam, self.pad_index, self.pad_weight = pad_lam[state], pad_index[state], pad_weight[state]
+        self.pad_out = BySegment(pad_out, state)
 
     def retimed(self, mesh_frequency: float) -> "SpeedDynamics":
         """These modal data with the mesh turning at ``mesh_frequency`` (Hz) instead.
@@ -400,6 +475,8 @@ class SpeedDynamics:
         view._cycle_maps = None
         if mesh_frequency > 0:
             view.durations = self._segment_lengths / mesh_frequency
+        if self._excitation is not None:
+            view._assemble()  # the exciters turn at the new mesh frequency: their modes and kernels change
         return view
 
     def _maps(self) -> tuple:
@@ -439,10 +516,172 @@ class SpeedDynamics:
         """Offset per unit torque of :attr:`cycle_map` (m,)."""
         return self._maps()[4]
 
-    def periodic_start(self, torque: float) -> np.ndarray:
-        """Modal state at the start of segment 0 on the periodic steady state."""
-        m = self.cycle_map.shape[0]
-        return np.linalg.solve(np.eye(m) - self.cycle_map, self.cycle_offset * torque)
+    def periodic_start(self, torque: float, exciter: np.ndarray | None = None) -> np.ndarray:
+        """Modal state at the start of segment 0 on the steady state.
+
+        Parameters
+        ----------
+        torque : float
+            Sun torque (N*m).
+        exciter : ndarray (e,), optional
+            The exciter's modal state zeta at that instant (with displacement
+            errors: ``excitation.modal_state`` of its mesh phase).
+
+        Notes
+        -----
+        Without exciters the steady state is periodic: z = cycle_map z +
+        offset*torque.  The exciter modes turn by E = exp(mu*T) over a cycle
+        (T its duration), so the steady state is z_s = z_torque + X zeta with
+        (E_j I - Phi) X_j = Gamma_j, Phi and Gamma the structural and coupling
+        blocks of the cycle map: periodic for the transmission error and the
+        carrier run-out (E = 1), quasi-periodic for the sun's run-out.
+        """
+        M = self.cycle_map
+        if self._excitation is None:
+            return np.linalg.solve(np.eye(M.shape[0]) - M, self.cycle_offset * torque)
+        e = self._excitation.size
+        m = M.shape[0] - e
+        phi, gamma = M[:m, :m], M[:m, m:]
+        turn = np.diag(M[m:, m:])  # exactly diagonal: the exciter block of every transfer is I
+        z = np.linalg.solve(np.eye(m) - phi, self.cycle_offset[:m] * torque)
+        for j in range(e):
+            z = z + np.linalg.solve(turn[j] * np.eye(m) - phi, gamma[:, j]) * exciter[j]
+        return np.concatenate([z, exciter])
+
+
+    def separation_torque(self) -> tuple[float, str]:
+        """The input torque (N*m) below which the displacement errors would unload a mesh at this speed.
+
+        From the steady state at this speed, sampled through one schedule
+        cycle: the mesh forces per unit torque f_tau(t) (the healthy part,
+        with its stiffness variation) and, for each exciter block, the
+        amplitude A_j(t) of its mesh forces over the block's phase (the errors
+        align in the worst way: the amplitudes are added).  A mesh keeps its
+        teeth in contact while |torque| f_tau(t) > sum_j A_j(t); the torque
+        needed is the largest ratio.  Below it the linear model would go on
+        with a negative (pulling) mesh force, which real teeth cannot carry
+        (docs/faults.md, 'Displacement errors').  Transients of a start away
+        from the steady state come on top.
+
+        Returns
+        -------
+        (float, str)
+            The torque (N*m; 0 without displacement errors) and the mesh
+            whose teeth separate first ("ring mesh of planet 3").
+        """
+        exc = self._excitation
+        if exc is None:
+            return 0.0, ""
+        n = (self.out_eq.shape[1] - 2) // 3
+        rows = slice(2, 2 + 2 * n)
+        M = self.lam.shape[1]
+        m = M - exc.size
+        representatives = exc.block_modes  # the +i*omega mode of each turning block, each constant
+        out = self.out_modal.data[self.segment_state][:, rows]  # (S, 2N, M)
+        static = self.out_eq[:, rows]  # (S, 2N) per unit torque
+        if self.mesh_frequency == 0:
+            # At rest the steady state is the exciter modes alone (mu = 0): z = [0, zeta].
+            forces = static[:, None, :]
+            errors = np.abs(out[:, :, m + representatives]).transpose(0, 2, 1)[:, :, None, :]
+            errors = errors.sum(axis=1)
+        else:
+            units = np.zeros((1 + representatives.size, exc.size), complex)
+            units[np.arange(1, units.shape[0]), representatives] = 1.0
+            starts = np.array([self.periodic_start(1.0 if b == 0 else 0.0, units[b]) for b in range(units.shape[0])])
+            S = self.lam.shape[0]
+            states = (starts @ self.from_cycle_start_flat).reshape(units.shape[0], S, M)
+            states[0] += self.from_cycle_start_offset  # per unit torque, on the torque response only
+            q = int(max(3, min(129, 16384 // S)))  # samples per segment, both ends included
+            grow = np.exp(self.lam[:, None, :] * (self.durations[:, None] * np.linspace(0.0, 1.0, q))[:, :, None])
+            # Mesh forces of each response at every sample: (out * z_k) @ exp(lam_k t)^T, one batched product each.
+            grow_t = grow.transpose(0, 2, 1)  # (S, M, q)
+            response = [np.matmul(out * states[b][:, None, :], grow_t).transpose(0, 2, 1) for b in range(units.shape[0])]
+            forces = response[0].real + static[:, None, :]  # (S, q, 2N)
+            errors = sum(np.abs(r) for r in response[1:])
+        loaded = forces > 0.05 * np.abs(static).mean()  # where the torque loads the mesh at all
+        ratio = np.where(loaded, errors / np.where(loaded, forces, 1.0), 0.0)
+        worst = int(np.argmax(ratio.max(axis=tuple(range(ratio.ndim - 1)))))
+        mesh = f"{'sun' if worst < n else 'ring'} mesh of planet {worst % n + 1}"
+        return float(ratio.max()), mesh
+
+
+def _half_modes(lam: np.ndarray, out_modal: np.ndarray) -> tuple:
+    """Per state: the modes the outputs need, and the same padded to one width.
+
+    The state is real, so its modal coordinates come in conjugate pairs:
+    outputs need one mode of each pair, counted twice, and the real modes.
+    Returns (modes, lambdas, weighted output maps (modes, outputs)) as lists
+    over the U states, then the padded arrays (padding: lambda 1, weight 0,
+    so it adds nothing): lambda (U, w), mode index (U, w), weight (U, w),
+    output map (U, w, outputs).
+    """
+    U = lam.shape[0]
+    half_modes, half_lam, half_out = [], [], []
+    for u in range(U):
+        imag = lam[u].imag
+        keep = np.nonzero(imag >= 0)[0]
+        if np.count_nonzero(imag > 0) != np.count_nonzero(imag < 0):
+            raise RuntimeError("eigenvalues of a real state matrix must pair up")
+        half_modes.append(keep)
+        half_lam.append(lam[u][keep])
+        half_out.append(np.ascontiguousarray((out_modal[u][:, keep] * np.where(imag[keep] > 0, 2.0, 1.0)).T))
+    width = max(len(h) for h in half_modes)
+    pad_lam = np.ones((U, width), complex)
+    pad_index = np.zeros((U, width), int)
+    pad_weight = np.zeros((U, width))
+    pad_out = np.zeros((U, width, out_modal.shape[1]), complex)
+    for u in range(U):
+        used = len(half_modes[u])
+        pad_lam[u, :used] = half_lam[u]
+        pad_index[u, :used] = half_modes[u]
+        pad_weight[u, :used] = 1.0
+        pad_out[u, :used] = half_out[u]
+    return half_modes, half_lam, half_out, pad_lam, pad_index, pad_weight, pad_out
+
+
+def _exciter_half_modes(mu: np.ndarray, exciter_out: np.ndarray) -> tuple:
+    """:func:`_half_modes` of the exciter modes, the same in every state (``mu`` (e,), ``exciter_out`` (U, outputs, e))."""
+    U = exciter_out.shape[0]
+    keep = np.nonzero(mu.imag >= 0)[0]
+    if np.count_nonzero(mu.imag > 0) != np.count_nonzero(mu.imag < 0):
+        raise RuntimeError("exciter eigenvalues must pair up")
+    weight = np.where(mu.imag[keep] > 0, 2.0, 1.0)
+    out = np.ascontiguousarray((exciter_out[:, :, keep] * weight).transpose(0, 2, 1))  # (U, kept, outputs)
+    lam = np.broadcast_to(mu[keep], (U, keep.size))
+    return ([keep] * U, [mu[keep]] * U, list(out), np.array(lam), np.broadcast_to(keep, (U, keep.size)).copy(),
+            np.ones((U, keep.size)), out)
+
+
+def _joined(structural: tuple, exciters: tuple, m: int) -> tuple:
+    """:func:`_half_modes` of the structural modes and of the exciter modes (numbered from ``m``), side by side."""
+    modes = [np.concatenate([a, m + b]) for a, b in zip(structural[0], exciters[0])]
+    lams = [np.concatenate([a, b]) for a, b in zip(structural[1], exciters[1])]
+    outs = [np.concatenate([a, b]) for a, b in zip(structural[2], exciters[2])]
+    pads = [np.concatenate([a, b], axis=1) for a, b in zip(structural[3:], (exciters[3], m + exciters[4], *exciters[5:]))]
+    return (modes, lams, outs, *pads)
+
+
+class _Augmented:
+    """``view[k]``: the augmented matrix [[top_left, top_right], [0, bottom]] of segment k, formed on access.
+
+    The eigenvector matrices with exciters (V', V'^-1 of :meth:`SpeedDynamics._assemble`)
+    are used one segment at a time (setting or reading a physical state), so
+    they are not stored per state.
+    """
+
+    __slots__ = ("top_left", "top_right", "bottom", "index")
+
+    def __init__(self, top_left: np.ndarray, top_right: np.ndarray, bottom: np.ndarray, index: np.ndarray):
+        self.top_left, self.top_right, self.bottom, self.index = top_left, top_right, bottom, index
+
+    def __getitem__(self, k) -> np.ndarray:
+        u = self.index[k]
+        m, e = self.top_right.shape[1:]
+        matrix = np.zeros((m + e, m + e), complex)
+        matrix[:m, :m] = self.top_left[u]
+        matrix[:m, m:] = self.top_right[u]
+        matrix[m:, m:] = self.bottom
+        return matrix
 
 
 def _constraint_basis(constraint: np.ndarray) -> np.ndarray:

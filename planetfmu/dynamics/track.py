@@ -25,8 +25,9 @@ import numpy as np
 
 from ..config.checks import require_finite, require_input_speed, require_positive
 from ..errors import InputError
-from .grid_outputs import grid_means, grid_points, uniform_grid
+from .grid_outputs import grid_means, grid_points, integrate_growth, uniform_grid
 from .modal import SpeedDynamics
+from .chirp import ChirpSegments
 from .phase_profile import PhaseProfile
 
 __all__ = ["ModalTrack", "Samples"]
@@ -92,7 +93,9 @@ class ModalTrack:
         self._phase_sum = tuple(phase_sum)
         self._set_dynamics(float(input_speed), float(input_torque))
         self._locate_segment()
-        self._z = np.zeros(self.state_size, complex)
+        self._z = np.zeros(self.modal_size, complex)
+        if self.excitation is not None:
+            self._z[self.state_size :] = self.excitation.modal_state(self._phase_sum)
         self._period_start = None
 
     @classmethod
@@ -115,7 +118,9 @@ class ModalTrack:
         self.model = parts.model
         self.schedule = parts.schedule
         self.reduced = parts.reduced
-        self.state_size = self.reduced.state_size
+        self.state_size = self.reduced.state_size  # the physical state [r, r']
+        self.modal_size = self.reduced.modal_size  # the modal state: with displacement errors, plus the exciters
+        self.excitation = self.reduced.excitation
         self.output_count = self.reduced.output_count
         self.dynamics = dynamics
 
@@ -145,9 +150,18 @@ class ModalTrack:
 
     def _periodic_state(self, phase: float) -> np.ndarray:
         dyn = self._dyn
+        exc = self.excitation
         if dyn.mesh_frequency == 0:
-            return np.zeros(self.state_size, complex)
-        z0 = dyn.periodic_start(self._torque)
+            # At rest the exciter modes (mu = 0) carry the errors' static response.
+            z = np.zeros(self.modal_size, complex)
+            if exc is not None:
+                z[self.state_size :] = exc.modal_state(self._phase_sum)
+            return z
+        if exc is None:
+            z0 = dyn.periodic_start(self._torque)
+        else:
+            start = (float(self._cycle * self.schedule.period), float(self.schedule.boundaries[0]))
+            z0 = dyn.periodic_start(self._torque, exc.modal_state(start))
         self._remember_start(self._cycle, z0)  # the periodic state's own cycle start
         k = self._segment
         z = dyn.from_cycle_start[k] @ z0 + dyn.from_cycle_start_offset[k] * self._torque
@@ -183,7 +197,10 @@ class ModalTrack:
     def physical_state(self) -> np.ndarray:
         """State [r, r'] in reduced coordinates (m, m/s), real."""
         k = self._segment
-        return (self._dyn.V[k] @ self._z).real + self._dyn.xeq[k] * self._torque
+        if self.excitation is None:
+            return (self._dyn.V[k] @ self._z).real + self._dyn.xeq[k] * self._torque
+        m = self.state_size
+        return (self._dyn.V[k][:m] @ self._z).real + self._dyn.xeq[k][:m] * self._torque
 
     def get_state(self) -> dict:
         """The whole integration state as plain JSON-ready values (for FMU state).
@@ -260,7 +277,7 @@ class ModalTrack:
             phase_sum = (float(state["phase"][0]), float(state["phase"][1]))
         except (KeyError, TypeError, ValueError, IndexError) as error:
             raise InputError(f"not an engine state: {error}") from None
-        if z.shape != (self.state_size,) or not 0 <= segment < self.schedule.segments:
+        if z.shape != (self.modal_size,) or not 0 <= segment < self.schedule.segments:
             raise InputError("the state belongs to another gear set (state size or segment count differ)")
         if not (np.all(np.isfinite(z)) and all(map(math.isfinite, time_sum + phase_sum))):
             raise InputError("not an engine state: its modal state, time and phase must be finite")
@@ -276,14 +293,17 @@ class ModalTrack:
             z0 = np.array(state["period_start_real"], float) + 1j * np.array(state["period_start_imag"], float)
         except (KeyError, TypeError, ValueError) as error:
             raise InputError(f"not an engine state: {error}") from None
-        if z0.shape != (self.state_size,) or not np.all(np.isfinite(z0)):
+        if z0.shape != (self.modal_size,) or not np.all(np.isfinite(z0)):
             raise InputError("not an engine state: its period start must be a finite modal state")
         return z0
 
     def set_physical_state(self, x: np.ndarray) -> None:
         """Replace the state [r, r'] (m, m/s) at the current phase and inputs."""
         k = self._segment
-        self._z = self._dyn.Vinv[k] @ (np.asarray(x, float) - self._dyn.xeq[k] * self._torque)
+        x = np.asarray(x, float)
+        if self.excitation is not None:  # the exciters from the phase: they never drift from it
+            x = np.concatenate([x, self.excitation.state(self._phase_sum)])
+        self._z = self._dyn.Vinv[k] @ (x - self._dyn.xeq[k] * self._torque)
         self._period_start = None
 
     @property
@@ -518,24 +538,37 @@ class ModalTrack:
         """
         duration = profile.duration
         self._period_start = None  # the profile leaves the constant-speed trajectory
-        times, segs, cycles, states = self._profile_events(profile)
+        times, segs, cycles, states, chirp = self._profile_events(profile)
         result = None
         if sample_times is not None:
-            values = self._point_values(sample_times, times, segs, states, duration)
+            if chirp is not None:
+                values = chirp.points(sample_times)
+            else:
+                values = self._point_values(sample_times, times, segs, states, duration)
             result = Samples(self.time + sample_times, self._profile_angles(profile, sample_times), values)
         elif mean_edges is not None:
             centres = (mean_edges[1:] + mean_edges[:-1]) / 2
-            values = self._mean_values(mean_edges, times, segs, states, duration)
+            if chirp is not None:
+                values = chirp.means(mean_edges)
+            else:
+                values = self._mean_values(mean_edges, times, segs, states, duration)
             result = Samples(self.time + centres, self._profile_angles(profile, centres), values)
         k = int(segs[-1])
-        self._z = np.exp(self._dyn.lam[k] * (duration - times[-1])) * states[-1]
+        if chirp is not None:
+            self._z = chirp.end_state()
+        else:
+            self._z = np.exp(self._dyn.lam[k] * (duration - times[-1])) * states[-1]
         self._segment, self._cycle = k, int(cycles[-1])
         self._phase_sum = _compensated_add(self._phase_sum, profile.total)
         self._time_sum = _compensated_add(self._time_sum, duration)
         return result
 
     def _profile_events(self, profile: PhaseProfile):
-        """:meth:`_events` along a profile: every segment start it reaches, crossed one by one."""
+        """:meth:`_events` along a profile: every segment start it reaches, crossed one by one.
+
+        Returns (times, segments, cycles, states, chirp): ``chirp`` is the
+        :class:`~.chirp.ChirpSegments` of a gear set with displacement errors, else None.
+        """
         dyn, sched, torque = self._dyn, self.schedule, self._torque
         S = sched.segments
         phase0 = self.phase
@@ -549,13 +582,15 @@ class ModalTrack:
         times = np.concatenate([[0.0], instants])
         segs = np.concatenate([[self._segment], following % S]).astype(int)
         cycs = np.concatenate([[self._cycle], following // S]).astype(int)
-        states = np.empty((times.size, self.state_size), complex)
+        if self.excitation is not None:  # each segment's exciters at its own rate (.chirp)
+            return times, segs, cycs, None, ChirpSegments(self, profile, times, segs)
+        states = np.empty((times.size, self.modal_size), complex)
         z = states[0] = self._z
         for e in range(1, times.size):
             k = segs[e - 1]
             z = dyn.trans[k] @ (np.exp(dyn.lam[k] * (times[e] - times[e - 1])) * z) + dyn.trans_offset[k] * torque
             states[e] = z
-        return times, segs, cycs, states
+        return times, segs, cycs, states, None
 
     def _profile_angles(self, profile: PhaseProfile, t: np.ndarray) -> np.ndarray:
         phase = self.phase + profile.phase_at(t)
@@ -609,7 +644,7 @@ class ModalTrack:
             grow_b[:-1][same] = grow_a[1:][same]
             last = np.nonzero(np.append(~same, True))[0]
             grow_b[last] = np.exp((a[last] + widths[rows][last])[:, None] * lam)
-            z = event_states[ev][:, dyn.half_modes[k]] * ((grow_b - grow_a) / lam)
+            z = event_states[ev][:, dyn.half_modes[k]] * integrate_growth(grow_b - grow_a, lam, widths[rows][:, None])
             integral[rows] = (z @ dyn.half_out[k]).real + widths[rows][:, None] * (dyn.out_eq[k] * self._torque)
         first = np.searchsorted(cuts, edges[:-1])
         return np.add.reduceat(integral, first, axis=0) / np.diff(edges)[:, None]
@@ -670,7 +705,11 @@ class ModalTrack:
             lam = dyn.half_lam[k]
             width = duration / intervals
             starts = np.exp(np.outer(np.arange(intervals) * width, lam))
-            kernels = (starts * (np.expm1(lam * width) / (lam * width)), np.exp(dyn.lam[k] * duration))
+            if np.any(lam == 0):  # an exciter at rest (.excitation): its mean is its value
+                growth = integrate_growth(np.expm1(lam * width), lam, width) / width
+            else:
+                growth = np.expm1(lam * width) / (lam * width)
+            kernels = (starts * growth, np.exp(dyn.lam[k] * duration))
             if len(dyn.mean_kernels) < _STEP_CACHE_SIZE:
                 dyn.mean_kernels[key] = kernels
         means = ((kernels[0] * z[dyn.half_modes[k]]) @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
@@ -689,8 +728,12 @@ class ModalTrack:
         points = np.minimum(np.maximum(edges[None, :], times[:, None]), ends[:, None])
         lam = dyn.pad_lam[segs]
         grow = np.exp((points - times[:, None])[:, :, None] * lam[:, None, :])
-        weights = np.take_along_axis(states, dyn.pad_index[segs], axis=1) * (dyn.pad_weight[segs] / lam)
-        modal = (grow[:, 1:] - grow[:, :-1]) * weights[:, None, :]
+        gathered = np.take_along_axis(states, dyn.pad_index[segs], axis=1)
+        if np.any(lam == 0):  # an exciter at rest (.excitation)
+            integral = integrate_growth(grow[:, 1:] - grow[:, :-1], lam[:, None, :], np.diff(points, axis=1)[:, :, None])
+            modal = integral * (gathered * dyn.pad_weight[segs])[:, None, :]
+        else:
+            modal = (grow[:, 1:] - grow[:, :-1]) * (gathered * (dyn.pad_weight[segs] / lam))[:, None, :]
         total = np.matmul(modal, dyn.pad_out[segs]).real.sum(axis=0)
         total += np.diff(points, axis=1).T @ (dyn.out_eq[segs] * torque)
         k = int(segs[-1])

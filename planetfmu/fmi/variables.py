@@ -205,7 +205,44 @@ def _gearbox_parameters(gearset: GearSet) -> list[VariableSpec]:
     for field, (unit, text, bounds) in _DAMPING_FIELDS.items():
         specs.append(_real(f"damping_{field}", getattr(gearset.damping, field), unit, text, **bounds))
     specs += _fault_parameters(gearset)
+    specs += _error_parameters(gearset)
     return specs
+
+
+def _error_parameters(gearset: GearSet) -> list[VariableSpec]:
+    """The eccentricities and transmission error amplitudes (docs/faults.md, 'Displacement errors').
+
+    Planet position errors stay fixed at build: they move the planets.
+    """
+    errors = gearset.errors
+    specs = []
+    for member, where in (("sun", "the sun's pitch circle from its axis"), ("carrier", "the carrier's pin circle from its axis")):
+        specs.append(_real(f"errors_{member}_eccentricity", getattr(errors, f"{member}_eccentricity"), "m",
+                           f"{member} run-out: offset of {where}", **_NONNEGATIVE))
+        specs.append(_real(f"errors_{member}_eccentricity_angle", getattr(errors, f"{member}_eccentricity_angle"), "rad",
+                           f"direction of the {member} run-out at mesh phase 0, in the carrier frame from planet 1",
+                           display_unit="deg"))
+    n = gearset.geometry.planets
+    for mesh in ("sun_planet", "ring_planet"):
+        amplitudes = getattr(errors, f"{mesh}_transmission_error") or (0.0,) * n
+        for planet, amplitude in enumerate(amplitudes, start=1):
+            specs.append(_real(f"errors_{mesh}_transmission_error_{planet}", amplitude, "m",
+                               f"amplitude of the static transmission error of planet {planet}'s "
+                               f"{mesh.replace('_', '-')} mesh (first mesh harmonic)", **_NONNEGATIVE))
+    return specs
+
+
+def _errors_from_parameters(values: Mapping[str, Any], base: GearSet):
+    """``base``'s errors with the eccentricities and transmission errors of the ``errors_*`` parameters."""
+    n = base.geometry.planets
+    changes = {}
+    for member in ("sun", "carrier"):
+        changes[f"{member}_eccentricity"] = float(values[f"errors_{member}_eccentricity"])
+        changes[f"{member}_eccentricity_angle"] = float(values[f"errors_{member}_eccentricity_angle"])
+    for mesh in ("sun_planet", "ring_planet"):
+        amplitudes = tuple(float(values[f"errors_{mesh}_transmission_error_{k}"]) for k in range(1, n + 1))
+        changes[f"{mesh}_transmission_error"] = amplitudes if any(amplitudes) else ()
+    return dataclasses.replace(base.errors, **changes)
 
 
 def _fault_parameters(gearset: GearSet) -> list[VariableSpec]:
@@ -582,6 +619,8 @@ def fmu_name(field: str | None) -> str | None:
         return "sensor_angle" if key == "angle" else key
     if section == "operation":
         return {"input_speed_rpm": "input_speed"}.get(key, key)
+    if section == "errors":  # angles in rad, one amplitude per planet: errors.x_angle_deg -> errors_x_angle, [k] -> _k
+        key = re.sub(r"\[(\d+)\]$", r"_\1", key.removesuffix("_deg") if key.endswith("_angle_deg") else key)
     return f"{section.replace('.', '_')}_{key}"
 
 
@@ -602,10 +641,10 @@ def _validated(build):
 
 
 def gearset_from_parameters(values: Mapping[str, Any], base: GearSet) -> GearSet:
-    """The gear set described by gearbox parameter ``values`` (SI); sensor, operation and errors from ``base``.
+    """The gear set described by gearbox parameter ``values`` (SI); sensor, operation, planet positions from ``base``.
 
     The faults are ``base``'s, with the tooth, severity and extent of the
-    ``fault_<k>_*`` parameters.
+    ``fault_<k>_*`` parameters, the eccentricities and transmission errors those of the ``errors_*`` ones.
 
     Raises
     ------
@@ -631,7 +670,8 @@ def gearset_from_parameters(values: Mapping[str, Any], base: GearSet) -> GearSet
     damping = Damping(**{field: float(values[f"damping_{field}"]) for field in _DAMPING_FIELDS})
     return _validated(
         lambda: GearSet(geometry=geometry, damping=damping, operation=base.operation, sensor=base.sensor,
-                        faults=_faults_from_parameters(values, base), errors=base.errors, **bodies, **meshes)
+                        faults=_faults_from_parameters(values, base), errors=_errors_from_parameters(values, base),
+                        **bodies, **meshes)
     )
 
 
