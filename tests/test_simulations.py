@@ -139,3 +139,23 @@ def test_run_up_script_command_line():
     fs = 50 / 1e-3
     speeds, _ = schedule.at(np.arange(0, 500_000, 50) / fs)
     assert np.array_equal(speeds, schedule.input_speed)
+
+
+def test_manufacturing_errors(tmp_path):
+    # Cyclic symmetry forbids the paper coupling's even mesh harmonics (healthy: numerical noise).  A carrier
+    # run-out brings 2*f_mesh back, in proportion to the run-out (the model is linear in it: doubling gives
+    # +6.02 dB); a sun run-out brings it back shifted by the sun's turn relative to the carrier, f_sun - f_c
+    # (docs/faults.md).  Own FMU directory: each case's build carries its gear set.
+    from planetfmu.config import Errors
+
+    cases = {"carrier 10": Errors(carrier_eccentricity=10e-6), "carrier 20": Errors(carrier_eccentricity=20e-6),
+             "sun 10": Errors(sun_eccentricity=10e-6)}
+    result = load("manufacturing_errors").run(revolutions=2, fmu_dir=tmp_path / "fmus", cases=cases)
+    # f_sun - f_c = f_sun*Zr/(Zs + Zr) with the ring fixed; the paper's input speed is 2183.6 rpm.
+    shift = result["frequencies"]["second harmonic + sun turn"] - result["frequencies"]["second harmonic"]
+    assert shift == pytest.approx(2183.6 / 60 * ZR / (ZS + ZR), rel=1e-4)
+    levels = result["levels"]
+    assert levels["healthy"]["second harmonic"] < -120
+    assert levels["carrier 10"]["second harmonic"] > -40 > -55 > levels["carrier 10"]["second harmonic + sun turn"]
+    assert levels["carrier 20"]["second harmonic"] - levels["carrier 10"]["second harmonic"] == pytest.approx(6.02, abs=0.05)
+    assert levels["sun 10"]["second harmonic + sun turn"] > -40 > -55 > levels["sun 10"]["second harmonic"]

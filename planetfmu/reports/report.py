@@ -91,7 +91,12 @@ below the 1000 Hz line and 35 dB below the 3000 Hz line, growing in proportion t
 to about 0.5 deg; beyond, it saturates near 21 dB below the 3000 Hz line (0.75-1.5 deg) and falls
 again. No single planet's error makes the 2000 Hz family as strong as the paper's Fig. 15 shows
 it beside the 3000 Hz family, so a position error alone does not reproduce Table 3's 2000 Hz
-lines either (`tests/test_errors.py` checks the 0.1 deg level and the proportionality)."""
+lines either (`tests/test_errors.py` checks the 0.1 deg level and the proportionality).
+A carrier run-out brings back the family at its own frequencies, 33 dB below the 1000 Hz line
+per 10 um and in proportion to the run-out; matching the paper would take about 0.8 mm, twenty
+times the run-out at which the teeth would separate at this torque (the engine refuses it).
+A sun run-out brings it back shifted by f_sun - f_c (docs/faults.md, 'run-out and transmission
+error'; `tests/test_simulations.py`)."""
     else:
         finding = f"For this gear set the 2nd harmonic excites {family} modes, so no line family is missing."
     return f"""## The {f2:.0f} Hz family
