@@ -166,7 +166,7 @@ def test_transmission_error_amplitude_matches_full_frequency_response():
     phase = 2 * math.pi * f_mesh * times
     expected = (force[None, :] * np.exp(1j * phase)[:, None]).real
     dynamic = got.values[:, 2:2 + 2 * n] - healthy.values[:, 2:2 + 2 * n]
-    assert rel_rms(dynamic, expected) < 1e-5
+    assert rel_rms(dynamic, expected) < 2e-6  # measured 4e-7
 
 
 def test_interpolated_speed_changes_match_exact_path(paper_gearset):
@@ -231,7 +231,7 @@ def test_steady_state_stays_locked_to_the_phase(paper_gearset):
     a = long.advance(times[-1], sample_times=times).values
     b = fresh.advance(times[-1], sample_times=times).values
     for channel in range(a.shape[1]):
-        assert rel_rms(a[:, channel], b[:, channel]) < 1e-8, channel
+        assert rel_rms(a[:, channel], b[:, channel]) < 1e-10, channel  # measured 2e-13
 
 
 def test_steps_means_and_state_agree_with_one_call(paper_gearset):
