@@ -303,14 +303,21 @@ def mesh_forces(gearset, torque, duration):
 
 
 @pytest.mark.parametrize("errors", [{"carrier_eccentricity": 40e-6}, {"sun_eccentricity": 40e-6, "sun_eccentricity_angle_deg": 30},
-                                    {"sun_planet_transmission_error": [6e-6, 0.0, 3e-6, 0.0]}],
-                         ids=["carrier", "sun", "transmission"])
+                                    {"sun_planet_transmission_error": [6e-6, 0.0, 3e-6, 0.0]},
+                                    {"sun_eccentricity": 20e-6, "fault": [{"member": "sun", "tooth": 1, "severity": 0.2}]}],
+                         ids=["carrier", "sun", "transmission", "sun-with-a-cracked-sun-tooth"])
 def test_the_torque_needed_keeps_every_mesh_loaded(paper_gearset, errors):
     # The engine's own time response is the oracle: just above the torque the check asks for, no mesh
     # force goes negative over many mesh cycles (and every phase of a sun run-out); the check sums the
     # errors' amplitudes, so it may ask for more than needed, but for one constant error (the carrier's)
     # it is tight: just below it, a mesh force goes negative.
+    errors = dict(errors)
+    faults = errors.pop("fault", None)
     gearset = with_errors(paper_gearset, **errors)
+    if faults:  # a fault's period: coarse samples of every segment, the worst ones again finely
+        data = gearset_to_dict(gearset)
+        data["fault"] = faults
+        gearset = gearset_from_dict(data)
     need = Engine(gearset, input_torque=1e4).dynamics(gearset.operation.input_speed).separation_torque()[0]
     duration = 0.05 if "sun_eccentricity" not in errors else 0.1  # 4 turns of the sun relative to the carrier
     assert mesh_forces(gearset, 1.03 * need, duration).min() > 0  # the engine asks for 1.02 * need
@@ -319,6 +326,15 @@ def test_the_torque_needed_keeps_every_mesh_loaded(paper_gearset, errors):
         # plus the errors' share (the difference of two accepted runs).
         share = mesh_forces(gearset, 1.03 * need, 0.01) - mesh_forces(paper_gearset, 1.03 * need, 0.01)
         assert (mesh_forces(paper_gearset, 0.98 * need, 0.01) + share).min() < 0
+
+
+def test_a_gear_set_that_unloads_a_mesh_by_itself_is_refused_with_errors_whatever_the_torque(paper_gearset):
+    # A 0.3 deg planet position error alone drives a ring mesh force negative at the paper's point (the
+    # phasing model keeps the planets' static loads); with a displacement error on top no torque helps.
+    data = gearset_to_dict(paper_gearset)
+    data["errors"] = {"planet_position_deg": [0.0, 0.3, 0.0, 0.0], "sun_planet_transmission_error": 1e-6}
+    with pytest.raises(InputError, match="the gear set itself unloads the ring mesh of planet .* whatever the torque"):
+        Engine(gearset_from_dict(data))
 
 
 def test_bad_errors_are_listed_at_once(paper_gearset):

@@ -29,15 +29,19 @@ __all__ = ["ChirpSegments"]
 
 
 #: Longest piece (s) the exciters turn at one rate: segments longer than this (a constant stiffness,
-#: a slow mesh) are cut, so the error stays of second order in this length, not in the block's.
+#: a slow mesh) are cut, so the error stays of second order in this length, not in the block's ...
 MAX_PIECE = 50e-6
+#: ... and shorter on steeper ramps: at most MAX_PIECE * sqrt(GENTLE_SLOPE / |d f_mesh/dt|), which keeps
+#: the errors' share within about 5e-6 of itself (measured at 293 Hz/s, the paper's 67 rad/s^2 ramp).
+GENTLE_SLOPE = 300.0  # Hz/s of mesh frequency
 
 
 class ChirpSegments:
     """The segments of one block of a speed profile, with displacement errors (see the module).
 
-    Segments longer than :data:`MAX_PIECE` are cut into equal pieces, each
-    with its own rate; a transfer applies only where a segment starts.
+    Segments longer than :data:`MAX_PIECE` (less on steep ramps:
+    :data:`GENTLE_SLOPE`) are cut into equal pieces, each with its own rate;
+    a transfer applies only where a segment starts.
 
     Parameters
     ----------
@@ -59,7 +63,9 @@ class ChirpSegments:
         self.duration = profile.duration
         # Pieces: every event, and equal cuts of the segments longer than MAX_PIECE.
         ends = np.append(times[1:], profile.duration)
-        cuts = np.maximum(np.ceil((ends - times) / MAX_PIECE - 1e-9), 1).astype(int)
+        steepest = float(np.max(np.abs(profile.slopes), initial=0.0))
+        longest = MAX_PIECE * min(1.0, np.sqrt(GENTLE_SLOPE / steepest)) if steepest > 0 else MAX_PIECE
+        cuts = np.maximum(np.ceil((ends - times) / longest - 1e-9), 1).astype(int)
         event = np.repeat(np.arange(times.size), cuts)
         part = np.arange(event.size) - np.repeat(np.cumsum(cuts) - cuts, cuts)
         self.times = times[event] + (ends - times)[event] * part / cuts[event]

@@ -252,6 +252,13 @@ class Engine:
                 needs.append(self._separation[key])
             need, mesh = max(needs)
             need *= _SEPARATION_MARGIN
+            if need == math.inf:
+                raise InputError(
+                    f"at {speed:g} rad/s the gear set itself unloads the {mesh} (its mesh force per unit torque goes "
+                    f"negative: faults, position errors or a resonance), so its teeth separate whatever the torque, and "
+                    f"the displacement errors (eccentricity, transmission error) add to it; the linear model does not "
+                    f"represent that: choose another speed, or milder faults (docs/faults.md, 'Displacement errors')"
+                )
             if abs(torque) < need:
                 per_torque = self.model.static_mesh_force_per_torque
                 raise InputError(

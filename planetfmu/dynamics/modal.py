@@ -19,6 +19,7 @@ and once per sun speed (:class:`SpeedDynamics`):
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 import scipy.linalg
@@ -36,6 +37,11 @@ from .stability import Stability, UnstableOperatingPoint, assess
 __all__ = ["ReducedModel", "SpeedDynamics", "speed_stability"]
 
 _SAME_SUBSPACE = 1e-8  # rad: largest principal angle between two bases of the free motions
+# Samples per segment where SpeedDynamics.separation_torque looks closely (both ends included): 0.5 us
+# apart in the paper's 62 us segments (measured: 0.2 % from the finest sampling); a long fault period
+# is sampled coarsely first and this many of its worst segments again.
+_SEPARATION_SAMPLES = 129
+_REFINED_SEGMENTS = 256
 
 
 class ReducedModel:
@@ -574,35 +580,64 @@ class SpeedDynamics:
             return 0.0, ""
         n = (self.out_eq.shape[1] - 2) // 3
         rows = slice(2, 2 + 2 * n)
-        M = self.lam.shape[1]
-        m = M - exc.size
+        m = self.lam.shape[1] - exc.size
         representatives = exc.block_modes  # the +i*omega mode of each turning block, each constant
-        out = self.out_modal.data[self.segment_state][:, rows]  # (S, 2N, M)
         static = self.out_eq[:, rows]  # (S, 2N) per unit torque
         if self.mesh_frequency == 0:
             # At rest the steady state is the exciter modes alone (mu = 0): z = [0, zeta].
-            forces = static[:, None, :]
-            errors = np.abs(out[:, :, m + representatives]).transpose(0, 2, 1)[:, :, None, :]
-            errors = errors.sum(axis=1)
+            out = self.out_modal.data[self.segment_state][:, rows]
+            forces = static
+            errors = np.abs(out[:, :, m + representatives]).sum(axis=2)
         else:
             units = np.zeros((1 + representatives.size, exc.size), complex)
             units[np.arange(1, units.shape[0]), representatives] = 1.0
             starts = np.array([self.periodic_start(1.0 if b == 0 else 0.0, units[b]) for b in range(units.shape[0])])
             S = self.lam.shape[0]
-            states = (starts @ self.from_cycle_start_flat).reshape(units.shape[0], S, M)
-            states[0] += self.from_cycle_start_offset  # per unit torque, on the torque response only
-            q = int(max(3, min(129, 16384 // S)))  # samples per segment, both ends included
-            grow = np.exp(self.lam[:, None, :] * (self.durations[:, None] * np.linspace(0.0, 1.0, q))[:, :, None])
-            # Mesh forces of each response at every sample: (out * z_k) @ exp(lam_k t)^T, one batched product each.
-            grow_t = grow.transpose(0, 2, 1)  # (S, M, q)
-            response = [np.matmul(out * states[b][:, None, :], grow_t).transpose(0, 2, 1) for b in range(units.shape[0])]
-            forces = response[0].real + static[:, None, :]  # (S, q, 2N)
-            errors = sum(np.abs(r) for r in response[1:])
-        loaded = forces > 0.05 * np.abs(static).mean()  # where the torque loads the mesh at all
-        ratio = np.where(loaded, errors / np.where(loaded, forces, 1.0), 0.0)
-        worst = int(np.argmax(ratio.max(axis=tuple(range(ratio.ndim - 1)))))
+            # Coarse samples of every segment, then the segments that come near the worst (or whose
+            # torque share comes near zero) again, 0.5 us apart or finer.
+            coarse = int(max(3, min(_SEPARATION_SAMPLES, 16384 // S)))
+            forces, errors = self._separation_samples(starts, np.arange(S), coarse, rows)
+            if coarse < _SEPARATION_SAMPLES:
+                ratio = (errors / np.where(forces > 0, forces, np.inf)).reshape(S, coarse, -1).max(axis=(1, 2))
+                lowest = forces.reshape(S, coarse, -1).min(axis=(1, 2))
+                ahead = np.union1d(np.argsort(-ratio)[:_REFINED_SEGMENTS], np.argsort(lowest)[: _REFINED_SEGMENTS // 4])
+                fine_forces, fine_errors = self._separation_samples(starts, ahead, _SEPARATION_SAMPLES, rows)
+                forces, errors = np.concatenate([forces, fine_forces]), np.concatenate([errors, fine_errors])
+        if np.any(forces <= 0):
+            # The torque's own share of some mesh force is not positive: the gear set unloads that mesh
+            # whatever the torque (its faults, position errors or dynamics), and the errors add to it.
+            worst = int(np.argmin(forces.min(axis=0)))
+            return math.inf, f"{'sun' if worst < n else 'ring'} mesh of planet {worst % n + 1}"
+        ratio = errors / forces
+        worst = int(np.argmax(ratio.max(axis=0)))
         mesh = f"{'sun' if worst < n else 'ring'} mesh of planet {worst % n + 1}"
         return float(ratio.max()), mesh
+
+    def _separation_samples(self, starts: np.ndarray, segments: np.ndarray, q: int, rows: slice) -> tuple:
+        """Mesh forces per unit torque and summed error amplitudes at ``q`` samples of each of ``segments``.
+
+        ``starts``: the modal states at the cycle start of the torque response
+        and of each exciter block's unit response.  Returns two (samples, 2N)
+        arrays; segments are handled in chunks so memory stays bounded.
+        """
+        S = self.lam.shape[0]
+        M = self.lam.shape[1]
+        flat = self.from_cycle_start_flat.reshape(M, S, M)
+        forces, errors = [], []
+        step = max(1, 65536 // q)
+        for first in range(0, segments.size, step):
+            chunk = segments[first : first + step]
+            states = np.tensordot(starts, flat[:, chunk, :], axes=(1, 0))  # (blocks, chunk, M)
+            states[0] += self.from_cycle_start_offset[chunk]  # per unit torque, on the torque response only
+            out = self.out_modal.data[self.segment_state[chunk]][:, rows]  # (chunk, 2N, M)
+            t = self.durations[chunk, None] * np.linspace(0.0, 1.0, q)
+            grow_t = np.exp(self.lam[chunk, :, None] * t[:, None, :])  # (chunk, M, q)
+            response = [np.matmul(out * states[b][:, None, :], grow_t) for b in range(starts.shape[0])]  # (chunk, 2N, q)
+            force = response[0].real + self.out_eq[chunk, rows][:, :, None]
+            error = sum(np.abs(r) for r in response[1:])
+            forces.append(force.transpose(0, 2, 1).reshape(-1, force.shape[1]))
+            errors.append(error.transpose(0, 2, 1).reshape(-1, error.shape[1]))
+        return np.concatenate(forces), np.concatenate(errors)
 
 
 def _half_modes(lam: np.ndarray, out_modal: np.ndarray) -> tuple:
