@@ -399,3 +399,15 @@ def test_the_gearbox_fmu_runs_the_errors_and_exposes_them_as_parameters(tmp_path
     with pytest.raises(FmuError, match="status 3") as refused:
         run({"errors_sun_eccentricity": 1e-3})  # 1 mm: the teeth would separate at the paper's torque
     assert "teeth would separate" in str(refused.value)
+
+
+def test_the_libcosim_master_refuses_a_start_the_fmu_would_fail_before_libcosim_runs(tmp_path, paper_gearset):
+    # libcosim 0.0.6 ends the process when an FMU fails to initialise (docs/fmu.md): the master judges the
+    # start with the library first, so the user gets the engine's reason and the process lives.
+    pytest.importorskip("libcosimpy")
+    from planetfmu.masters import cosimulate
+
+    gearset = with_errors(paper_gearset, carrier_eccentricity=200e-6)  # needs about 800 N*m
+    with pytest.raises(InputError, match="too low for the gear set's displacement errors"):
+        cosimulate(gearset, master="libcosim", fmu_dir=tmp_path, duration=0.002)
+    assert not any(tmp_path.iterdir())  # refused before anything was built

@@ -420,9 +420,10 @@ def test_faults_and_errors_reach_every_master(tmp_path, master):
     pytest.importorskip("libcosimpy" if master == "libcosim" else "pythonfmu3")
     from planetfmu.runs.record import Record
 
-    errors = Errors(planet_position=(0.0, math.radians(0.2), 0.0, 0.0), sun_eccentricity=3e-6,
+    # Mild enough that every mesh stays loaded (0.2 deg with a 0.3 crack unloads one: refused with run-outs).
+    errors = Errors(planet_position=(0.0, math.radians(0.05), 0.0, 0.0), sun_eccentricity=3e-6,
                     carrier_eccentricity=2e-6, ring_planet_transmission_error=(1e-6,) * 4)
-    gearset = dataclasses.replace(PAPER, faults=(ToothFault("sun", 3, "crack", 0.3),), errors=errors)
+    gearset = dataclasses.replace(PAPER, faults=(ToothFault("sun", 3, "crack", 0.2),), errors=errors)
     options = dict(duration=0.006, antialias=False)
     if master == "fmi3":
         from planetfmu.masters.fmi3_master import iter_run

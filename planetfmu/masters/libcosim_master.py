@@ -39,6 +39,7 @@ import numpy as np
 
 from ..config import GearSet
 from ..dynamics.channels import ChannelLayout
+from ..dynamics.engine import Engine
 from ..errors import FmuError, InputError
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
@@ -57,6 +58,21 @@ def libcosim_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+def _check_start(gearset: GearSet, speed: float, torque: float) -> None:
+    """Refuse, with the library's reason, an operating point at which the gearbox FMU would fail to initialise.
+
+    libcosim 0.0.6 ends the process on a failed initialisation (docs/fmu.md), so the
+    start is judged here first: stability, and the teeth-separation check of
+    displacement errors.
+
+    Raises
+    ------
+    InputError, ConfigError
+        As the engine does at that point.
+    """
+    Engine(gearset, input_speed=float(np.ravel(speed)[0]), input_torque=float(np.ravel(torque)[0]))
 
 
 def iter_run(
@@ -120,11 +136,12 @@ def iter_run(
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
     )
     step_ns = check_nanosecond_step(fs)
+    speeds, torques = inputs.at(np.arange(total) / fs)
+    _check_start(gearset, speeds[0], torques[0])
     built = build_fmus(gearset, fmu_dir)
     n = gearset.geometry.planets
     gearbox_names = ["carrier_angle"] + ChannelLayout(n).names
     sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
-    speeds, torques = inputs.at(np.arange(total) / fs)
     system = _System(
         osp_structure(coupling, n, step_ns * 1e-9, antialias, str(built.gearbox.resolve()), str(built.sensor.resolve())),
         gearbox_names, sensor_names, "acquisition_delay_steps", 2 * chunk_samples + 64, speeds, torques,
@@ -166,11 +183,11 @@ def _iter_frames(
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
     )
     step_ns = check_nanosecond_step(1.0 / H)
+    _check_start(gearset, *inputs.at(np.zeros(1)))
     built = build_fmus(gearset, fmu_dir, frame_size=K)
     n = gearset.geometry.planets
     gearbox_channels = ChannelLayout(n).names + list(FRAME_CHANNELS)
     sensor_channels = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
-    speeds, torques = inputs.at(np.arange(total) / fs)
     system = _System(
         osp_structure(
             coupling, n, step_ns * 1e-9, antialias, str(built.gearbox.resolve()), str(built.sensor.resolve()),
