@@ -72,7 +72,7 @@ def _check_start(gearset: GearSet, speed: float, torque: float) -> None:
     InputError, ConfigError
         As the engine does at that point.
     """
-    Engine(gearset, input_speed=float(np.ravel(speed)[0]), input_torque=float(np.ravel(torque)[0]))
+    Engine(gearset, input_speed=float(speed), input_torque=float(torque))
 
 
 def iter_run(
@@ -183,7 +183,8 @@ def _iter_frames(
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples,
     )
     step_ns = check_nanosecond_step(1.0 / H)
-    _check_start(gearset, *inputs.at(np.zeros(1)))
+    speeds, torques = inputs.at(np.arange(total) / fs)
+    _check_start(gearset, speeds[0], torques[0])
     built = build_fmus(gearset, fmu_dir, frame_size=K)
     n = gearset.geometry.planets
     gearbox_channels = ChannelLayout(n).names + list(FRAME_CHANNELS)
