@@ -151,6 +151,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="where each case's FMUs are built, one folder per case (default build/faults)")
     p.add_argument("--severity", type=float, default=0.3, metavar="X", help="each crack's stiffness loss, 0 < X < 1 (default 0.3)")
     p.add_argument("--library", action="store_true", help="run the library directly instead of the FMUs")
+
+    p = sub.add_parser("sweep", help="a labelled dataset on Dask: a plan's records into one Zarr store (docs/datasets.md)")
+    p.add_argument("plan", metavar="PLAN.toml", help="sweep plan: [base], [run], [grid], [random], [noise]")
+    p.add_argument("--out", required=True, metavar="DATASET.zarr", help="the store; rerun to resume it")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:8786 (default: a local cluster)")
+    p.add_argument("--workers", type=int, metavar="N", help="local cluster worker processes (default: the core count)")
     return parser
 
 
@@ -512,6 +518,12 @@ def _faults(args) -> None:
     print(f"wrote {len(result['figures'])} figures and {result['report']}")
 
 
+def _sweep(args) -> None:
+    from .sweep.driver import sweep_command
+
+    sweep_command(args.plan, args.out, scheduler=args.scheduler, workers=args.workers)
+
+
 _COMMANDS = {
     "info": _info,
     "modes": _modes,
@@ -523,6 +535,7 @@ _COMMANDS = {
     "paper": _paper,
     "analyze": _analyze,
     "faults": _faults,
+    "sweep": _sweep,
 }
 
 
