@@ -143,12 +143,14 @@ def create_store(path: str | Path, plan: Plan, specs: Sequence[RecordSpec], layo
         "record": np.arange(n, dtype=np.int64),
         "time": np.arange(t) / plan.run.sample_rate,
         "samples": ("record", layout.samples),
-        "status": ("record", np.full(n, PENDING, dtype=np.int8)),
-        "failure": ("record", np.array([""] * n, dtype=object)),
+        # Dask-backed, so only their layout is written now; unwritten chunks read
+        # as the fill values (0 = PENDING, "", NaN): no file per record until a worker writes.
+        "status": ("record", da.full(n, PENDING, dtype=np.int8, chunks=1)),
+        "failure": ("record", da.full(n, "", dtype=np.dtypes.StringDType(), chunks=1)),
     }
     coords.update({key: ("record", values) for key, values in layout.labels.items()})
     if plan.noise is not None:
-        coords["noise_rms"] = ("record", np.full(n, math.nan))
+        coords["noise_rms"] = ("record", da.full(n, math.nan, chunks=1))
     encoding: dict[str, dict] = {name: {"chunks": (1,)} for name in ("status", "failure", "noise_rms") if name in coords}
     encoding["time"] = {"chunks": (tc,)}
     data = {}
