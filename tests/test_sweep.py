@@ -408,6 +408,28 @@ def test_a_killed_worker_has_its_records_retried(tmp_path):
     _assert_records_equal_simulate(tmp_path / "d.zarr", noisy=False)
 
 
+def test_records_of_revolutions_differ_in_length_and_pad_with_nan(tmp_path, client):
+    plan = plan_from_dict({"base": {}, "run": {"revolutions": 2.0, "channels": ["signal", "carrier_angle"]},
+                           "grid": {"operation.input_speed_rpm": [2183.6, 1500.0]}})
+    run_sweep(plan, tmp_path / "d.zarr", client=client)
+    ds = _assert_records_equal_simulate(tmp_path / "d.zarr", noisy=False)
+    lengths = [int(k) for k in ds.samples.values]
+    assert lengths[0] < lengths[1] == ds.sizes["time"]
+    assert ds.attrs["revolutions"] == 2.0 and ds.attrs["duration"] == ""
+
+
+def test_benchmark_runs(tmp_path):
+    script = Path(__file__).resolve().parent.parent / "benchmarks" / "sweep.py"
+    result = subprocess.run([sys.executable, str(script), "--records", "2", "--duration", "0.05", "--long-duration",
+                             "0.2", "--repeats", "1"], capture_output=True, text=True, timeout=300, check=True)
+    import json
+
+    figures = json.loads(result.stdout.strip().splitlines()[-1])
+    for key in ("records_per_s_1w", "records_per_s_2w", "samples_per_s_2w", "overhead_fraction",
+                "worker_peak_rss_growth_mb", "scaling_2w_over_1w"):
+        assert key in figures, key
+
+
 def test_cli_bad_plan_exits_2_with_one_line(tmp_path, capsys):
     (tmp_path / "bad.toml").write_text('[base]\n[run]\nduration = -1\n[grid]\n"operation.speed" = [1]\n')
     assert main(["sweep", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "d.zarr")]) == 2

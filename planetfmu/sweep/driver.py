@@ -141,8 +141,8 @@ def run_sweep(
                 except (OSError, TimeoutError) as error:
                     raise InputError(f"--scheduler {scheduler!r}: cannot connect: {error}") from None
             owned.insert(0, client)
-            if announce is not None and client.dashboard_link:
-                announce(f"dask dashboard: {client.dashboard_link}")
+            if announce is not None:
+                announce(_dashboard_line(client, local=scheduler is None))
         _check(client, plan, todo, specs)
         if not existing:
             create_store(out, plan, specs, plan_layout(plan, specs))
@@ -152,6 +152,15 @@ def run_sweep(
             thing.close()
     summary.seconds = time.perf_counter() - started
     return summary
+
+
+def _dashboard_line(client, local: bool) -> str:
+    """Where the Dask dashboard is; a local cluster serves it only if bokeh is installed."""
+    import importlib.util
+
+    if local and importlib.util.find_spec("bokeh") is None:
+        return "dask dashboard: not served (it needs bokeh: pip install 'planetfmu[dashboard]')"
+    return f"dask dashboard: {client.dashboard_link}"
 
 
 def _check(client, plan: Plan, todo: Sequence[RecordSpec], specs: Sequence[RecordSpec]) -> None:

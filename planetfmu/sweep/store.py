@@ -42,6 +42,7 @@ from .. import __version__
 from ..config import DEG, RPM
 from ..config.schema import gearset_from_dict
 from ..errors import InputError
+from ..runs.defaults import DEFAULT_REVOLUTIONS
 from .compute import COMPLETE, FAILED, PENDING
 from .expand import RecordSpec, fault_labels
 from .plan import PLANET_CHANNELS, Plan
@@ -126,7 +127,7 @@ def _attrs(plan: Plan) -> dict[str, Any]:
         "coupling": run.coupling,
         "antialias": int(run.antialias),
         "duration": run.duration if run.duration is not None else "",
-        "revolutions": run.revolutions if run.revolutions is not None else ("" if run.duration else 16.0),
+        "revolutions": run.revolutions if run.revolutions is not None else ("" if run.duration else DEFAULT_REVOLUTIONS),
         "channels": list(run.channels),
         "noise": json.dumps(plan.as_dict()["noise"]),
     }
