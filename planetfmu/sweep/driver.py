@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import ConfigError, InputError
 from .compute import COMPLETE, FAILED, RecordResult, compute_record
 from .expand import RecordSpec, check_records, expand, record_problems_error
 from .plan import Plan
@@ -143,9 +143,16 @@ def run_sweep(
             owned.insert(0, client)
             if announce is not None:
                 announce(_dashboard_line(client, local=scheduler is None))
-        _check(client, plan, todo, specs)
-        if not existing:
-            create_store(out, plan, specs, plan_layout(plan, specs))
+        checked = _submit_checks(client, plan, todo, specs)
+        if existing:
+            checked()
+        else:  # the layout is written while the workers check, and appears only if every record passes
+            try:
+                layout = plan_layout(plan, specs)
+            except (ConfigError, InputError):
+                checked()  # raises with every record's problems, not this first one
+                raise
+            create_store(out, plan, specs, layout, before_publish=checked)
         _run(client, plan, out, todo, summary, progress)
     finally:
         for thing in owned:
@@ -163,13 +170,18 @@ def _dashboard_line(client, local: bool) -> str:
     return f"dask dashboard: {client.dashboard_link}"
 
 
-def _check(client, plan: Plan, todo: Sequence[RecordSpec], specs: Sequence[RecordSpec]) -> None:
+def _submit_checks(client, plan: Plan, todo: Sequence[RecordSpec], specs: Sequence[RecordSpec]) -> Callable[[], None]:
+    """Start checking ``todo`` on the cluster; returns the call that waits and raises every problem found."""
     batches = [list(todo[i : i + _CHECK_BATCH]) for i in range(0, len(todo), _CHECK_BATCH)]
     futures = client.map(check_records, batches, plan=plan, pure=False)
-    found = [item for result in client.gather(futures) for item in result]
-    error = record_problems_error(sorted(found), specs)
-    if error is not None:
-        raise error
+
+    def wait() -> None:
+        found = [item for result in client.gather(futures) for item in result]
+        error = record_problems_error(sorted(found), specs)
+        if error is not None:
+            raise error
+
+    return wait
 
 
 def _run(client, plan: Plan, out: str, todo: Sequence[RecordSpec], summary: SweepSummary, progress: bool) -> None:

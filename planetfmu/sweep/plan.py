@@ -162,15 +162,20 @@ def load_plan(path: str | Path) -> Plan:
         Listing every problem of the file (and of its base config file).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ConfigError([f"cannot read plan file {str(path)!r}: {error.strerror or error}"]) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError([f"plan file {str(path)!r} is not valid TOML: {error}"]) from None
+    data, problem = _read_toml(path, "plan file")
+    if problem:
+        raise ConfigError([problem])
     return plan_from_dict(data, root=path.parent)
+
+
+def _read_toml(path: Path, what: str) -> tuple[dict[str, Any], str | None]:
+    """The TOML file's data, or ({}, the one readable problem) if it cannot be read or parsed."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8")), None
+    except OSError as error:
+        return {}, f"cannot read {what} {str(path)!r}: {error.strerror or error}"
+    except tomllib.TOMLDecodeError as error:
+        return {}, f"{what} {str(path)!r} is not valid TOML: {error}"
 
 
 def plan_from_dict(data: dict[str, Any], root: str | Path = ".") -> Plan:
@@ -282,13 +287,9 @@ def _base(table: dict, root: Path, problems: list[str]) -> dict[str, Any]:
         if not isinstance(config, str):
             problems.append(f"base.config must be a file name, got {config!r}")
         else:
-            path = root / config
-            try:
-                merged = tomllib.loads(path.read_text(encoding="utf-8"))
-            except OSError as error:
-                problems.append(f"base.config: cannot read {str(path)!r}: {error.strerror or error}")
-            except tomllib.TOMLDecodeError as error:
-                problems.append(f"base.config: {str(path)!r} is not valid TOML: {error}")
+            merged, problem = _read_toml(root / config, "base.config file")
+            if problem:
+                problems.append(problem)
     for section, value in inline.items():
         if isinstance(value, dict) and isinstance(merged.get(section), dict):
             merged[section] = _merge(merged[section], value)

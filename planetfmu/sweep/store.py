@@ -31,7 +31,7 @@ import math
 import os
 import shutil
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -133,8 +133,13 @@ def _attrs(plan: Plan) -> dict[str, Any]:
     }
 
 
-def create_store(path: str | Path, plan: Plan, specs: Sequence[RecordSpec], layout: Layout) -> None:
-    """Write the store's layout (coordinates, attributes, empty channels) at ``path``, which must not exist."""
+def create_store(path: str | Path, plan: Plan, specs: Sequence[RecordSpec], layout: Layout,
+                 before_publish: Callable[[], None] | None = None) -> None:
+    """Write the store's layout (coordinates, attributes, empty channels) at ``path``, which must not exist.
+
+    ``before_publish`` runs once the layout is written under its temporary
+    name; if it raises, nothing appears at ``path``.
+    """
     import dask.array as da
     import xarray as xr
 
@@ -175,6 +180,8 @@ def create_store(path: str | Path, plan: Plan, specs: Sequence[RecordSpec], layo
         with warnings.catch_warnings():  # zarr notes that v3 consolidated metadata is its own extension
             warnings.filterwarnings("ignore", message="Consolidated metadata", category=UserWarning)
             ds.to_zarr(partial, mode="w-", compute=False, encoding=encoding, zarr_format=3, consolidated=True)
+        if before_publish is not None:
+            before_publish()
         os.replace(partial, path)
     finally:
         shutil.rmtree(partial, ignore_errors=True)
