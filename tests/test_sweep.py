@@ -430,6 +430,38 @@ def test_benchmark_runs(tmp_path):
         assert key in figures, key
 
 
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_cli_runs_on_a_dask_scheduler_and_workers_started_apart(tmp_path):
+    # As on a cluster (docs/datasets.md, 'Many machines'), all on the loopback interface.
+    dask = Path(sys.executable).with_name("dask")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    port = address.rsplit(":", 1)[1]
+    started = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        started.append(subprocess.Popen(
+            [str(dask), "worker", address, "--host", "127.0.0.1", "--no-dashboard", "--nworkers", "1", "--nthreads", "1"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
+        (tmp_path / "plan.toml").write_text(LONG_PLAN.replace("0.25", "0.05").replace(", 2000, 2100, 2200, 2300", ""))
+        result = subprocess.run([sys.executable, "-m", "planetfmu.cli", "sweep", str(tmp_path / "plan.toml"), "--out",
+                                 str(tmp_path / "d.zarr"), "--scheduler", address], capture_output=True, text=True,
+                                timeout=120)
+        assert result.returncode == 0, result.stderr
+        assert "dask dashboard: " in result.stdout and "2 records, 2 written now" in result.stdout
+    finally:
+        for process in reversed(started):
+            os.killpg(process.pid, signal.SIGTERM)
+            process.wait(timeout=30)
+    _assert_records_equal_simulate(tmp_path / "d.zarr", noisy=False)
+
+
 def test_cli_bad_plan_exits_2_with_one_line(tmp_path, capsys):
     (tmp_path / "bad.toml").write_text('[base]\n[run]\nduration = -1\n[grid]\n"operation.speed" = [1]\n')
     assert main(["sweep", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "d.zarr")]) == 2
