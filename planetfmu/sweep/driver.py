@@ -239,7 +239,7 @@ def sweep_command(plan_file: str, out: str, scheduler: str | None = None, worker
     try:
         summary = run_sweep(plan, out, scheduler=scheduler, workers=workers, progress=True,
                             announce=lambda line: print(line, flush=True))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemExit):  # Ctrl-C, or a `kill` (the CLI turns SIGTERM into SystemExit)
         print(f"planetfmu: rerun the same command to resume: complete records in {out} are kept", file=sys.stderr)
         raise
     for line in summary.lines():

@@ -24,7 +24,8 @@ from ..config.schema import gearset_from_dict
 from ..errors import ConfigError
 from .plan import Plan, key_kind
 
-__all__ = ["RecordSpec", "expand", "apply_key", "check_record", "check_records", "fault_labels"]
+__all__ = ["RecordSpec", "expand", "apply_key", "check_record", "check_records", "record_problems_error",
+           "fault_labels"]
 
 
 @dataclass(frozen=True)
