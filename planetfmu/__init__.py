@@ -19,7 +19,8 @@ before it:
     runs      -> inputs, batch runs, the streaming gearbox, records and CSV
     fmi       -> FMU variable lists, the FMU build, OSP/SSP system files
     masters   -> the FMU chain under fmpy, libcosim and fmpy's SSP runner
-    reports   -> the paper's figures and Table 3
+    reports   -> the paper's figures and Table 3, the fault study, diagnostics
+    sweep     -> labelled datasets of many runs, on Dask, into one Zarr store
     cli       -> the ``planetfmu`` command
 
 Importing the library needs neither pythonfmu nor fmpy; FMUs bundle the

@@ -1,7 +1,7 @@
 """The package layout: layers import only earlier layers, and the physics needs no FMI tool.
 
 The layers follow the data flow (planetfmu/__init__.py): configuration ->
-dynamics -> signals -> runs -> fmi -> masters -> reports -> cli.  A module may
+dynamics -> signals -> runs -> fmi -> masters -> reports -> sweep -> cli.  A module may
 import its own layer and the layers before it; a later import would hide a
 cycle in the architecture.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "planetfmu"
-LAYERS = ["errors", "_lazy", "config", "dynamics", "signals", "runs", "fmi", "masters", "reports", "cli"]
+LAYERS = ["errors", "_lazy", "config", "dynamics", "signals", "runs", "fmi", "masters", "reports", "sweep", "cli"]
 
 
 def _layer(module: str) -> str:
