@@ -473,3 +473,64 @@ def test_cli_bad_plan_exits_2_with_one_line(tmp_path, capsys):
     assert main(["sweep", str(tmp_path / "bad.toml"), "--out", str(tmp_path / "d.csv")]) == 2
     assert ".zarr" in capsys.readouterr().err
     assert not (tmp_path / "d.zarr").exists()
+
+
+def test_the_digest_keeps_the_order_that_numbers_and_draws_the_records():
+    # Records are numbered in the grid's key order and drawn in the ranges' order: swapping two keys makes
+    # another dataset, so it must be another plan (a resume against the old store is refused).
+    one = plan_from_dict({"base": {}, "run": {"duration": 0.05},
+                          "grid": {"operation.input_speed_rpm": [1500.0, 2000.0], "operation.input_torque": [100.0, 200.0]}})
+    two = plan_from_dict({"base": {}, "run": {"duration": 0.05},
+                          "grid": {"operation.input_torque": [100.0, 200.0], "operation.input_speed_rpm": [1500.0, 2000.0]}})
+    assert one.digest != two.digest
+    draws = [plan_from_dict({"base": {}, "run": {"duration": 0.05},
+                             "random": {"count": 2, "seed": 1, **ranges}}).digest
+             for ranges in ({"sensor.angle": [0, 90], "operation.input_torque": [50, 150]},
+                            {"operation.input_torque": [50, 150], "sensor.angle": [0, 90]})]
+    assert draws[0] != draws[1]
+
+
+def test_random_ranges_are_checked_at_both_ends_whatever_the_seed():
+    base = {"fault": [{"member": "sun", "tooth": 3, "kind": "crack", "severity": 0.2}]}
+    with pytest.raises(ConfigError) as caught:
+        plan_from_dict({"base": base, "run": {"duration": 0.05},
+                        "random": {"count": 1, "seed": 1, "fault.1.severity": [0.1, 1.2], "fault.1.tooth": [1, 1000000]}})
+    text = str(caught.value)
+    assert "'fault.1.severity' = [0.1, 1.2] reaches" in text and "must be < 1" in text
+    assert "'fault.1.tooth' = [1, 1000000] reaches 1000000" in text
+    # A real range is drawn below its upper end: [0, 1) is a valid severity range.
+    plan_from_dict({"base": base, "run": {"duration": 0.05},
+                    "random": {"count": 1, "seed": 1, "fault.1.severity": [0.0, 1.0]}})
+
+
+def test_manufacturing_errors_can_be_swept_by_their_dotted_names():
+    plan = plan_from_dict({"base": {}, "run": {"duration": 0.05},
+                           "grid": {"errors.sun_eccentricity": [0.0, 5e-6], "errors.ring_planet_transmission_error": [1e-6]}})
+    assert plan.swept_keys == ("errors.sun_eccentricity", "errors.ring_planet_transmission_error")
+    with pytest.raises(ConfigError, match="unknown key 'sun_runout' in 'errors.sun_runout'.*cannot be swept"):
+        plan_from_dict({"base": {}, "run": {"duration": 0.05},
+                        "grid": {"errors.sun_runout": [0.0], "errors.planet_position_deg": [0.1]}})
+
+
+def test_two_sweeps_of_one_plan_into_two_stores_on_one_scheduler_both_complete(tmp_path, client):
+    # Dask reuses a task whose key it holds: the keys name the store, so neither sweep takes the other's tasks.
+    plan = plan_from_dict({"base": {}, "run": {"duration": 0.02, "channels": ["signal"]},
+                           "grid": {"operation.input_speed_rpm": [1500.0, 1700.0, 1900.0]}})
+    summaries = {}
+    threads = [threading.Thread(target=lambda n=n: summaries.update({n: run_sweep(plan, tmp_path / f"{n}.zarr", client=client)}))
+               for n in "ab"]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    for n in "ab":
+        assert summaries[n].completed == 3 and not summaries[n].failed
+        assert _complete(tmp_path / f"{n}.zarr") == 3
+
+
+def test_cli_a_malformed_scheduler_address_exits_2(tmp_path, capsys):
+    (tmp_path / "plan.toml").write_text('[base]\n[run]\nduration = 0.02\n[grid]\n"operation.input_torque" = [100.0]\n')
+    for address in ("foo", "tcp://127.0.0.1"):
+        assert main(["sweep", str(tmp_path / "plan.toml"), "--out", str(tmp_path / "d.zarr"), "--scheduler", address]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("planetfmu: error: --scheduler") and "\n" not in err

@@ -12,6 +12,7 @@ makes it complete.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -138,7 +139,7 @@ def run_sweep(
             else:
                 try:
                     client = Client(scheduler, timeout=_CONNECT_TIMEOUT)
-                except (OSError, TimeoutError) as error:
+                except (OSError, TimeoutError, ValueError) as error:  # ValueError: not an address dask reads
                     raise InputError(f"--scheduler {scheduler!r}: cannot connect: {error}") from None
             owned.insert(0, client)
             if announce is not None:
@@ -192,7 +193,10 @@ def _run(client, plan: Plan, out: str, todo: Sequence[RecordSpec], summary: Swee
     group = zarr.open_group(out, mode="r")
     first = plan.run.channels[0]
     time_chunk = group[first].chunks[1]
-    keys = [f"record-{plan.digest[:12]}-{spec.index}" for spec in todo]
+    # Dask reuses a task whose key it already holds: the key names the store too, so two sweeps of one plan
+    # into two stores on one scheduler never share a task.
+    store_tag = hashlib.sha256(str(Path(out).resolve()).encode()).hexdigest()[:12]
+    keys = [f"record-{plan.digest[:12]}-{store_tag}-{spec.index}" for spec in todo]
     futures = client.map(compute_record, [out] * len(todo), [plan] * len(todo), todo, time_chunk=time_chunk,
                          key=keys, pure=False)
     index_of = {future.key: spec.index for future, spec in zip(futures, todo)}

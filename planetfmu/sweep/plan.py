@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..config.schema import FAULT_KEYS, SCHEMA
+from ..config.schema import ERROR_KEYS, FAULT_KEYS, SCHEMA
 from ..errors import ConfigError
 from ..runs.defaults import DEFAULT_SAMPLE_RATE
 from ..signals.couplings import COUPLINGS
@@ -128,10 +128,12 @@ class Plan:
                 "duration": run.duration, "revolutions": run.revolutions, "sample_rate": run.sample_rate,
                 "coupling": run.coupling, "antialias": run.antialias, "channels": list(run.channels),
             },
-            "grid": self.grid,
+            # Lists of [key, values] pairs, not objects: the records are numbered in the grid's key order and
+            # drawn in the ranges' order, so the digest (of sorted JSON) must see that order.
+            "grid": [[key, values] for key, values in self.grid.items()],
             "random": None if self.random is None else {
                 "count": self.random.count, "seed": self.random.seed,
-                "ranges": {key: list(bounds) for key, bounds in self.random.ranges.items()},
+                "ranges": [[key, list(bounds)] for key, bounds in self.random.ranges.items()],
             },
             "noise": None if self.noise is None else {
                 "seed": self.noise.seed, "rms": self.noise.rms, "snr_db": self.noise.snr_db,
@@ -139,7 +141,7 @@ class Plan:
         }
 
     def to_json(self) -> str:
-        """Canonical JSON of :meth:`as_dict` (sorted keys): what the digest hashes."""
+        """Canonical JSON of :meth:`as_dict` (sorted object keys; the swept keys keep their order): what the digest hashes."""
         return json.dumps(self.as_dict(), sort_keys=True, separators=(",", ":"))
 
     @property
@@ -207,6 +209,8 @@ def plan_from_dict(data: dict[str, Any], root: str | Path = ".") -> Plan:
     if isinstance(base, dict):
         swept = set(grid) | set(random.ranges if random else ()) | set(table_keys(tables["grid"], tables["random"]))
         problems.extend(_base_problems(base, swept))
+        if random is not None:
+            problems.extend(_range_problems(base, random))
     if problems:
         raise ConfigError(problems)
     return Plan(base=base, run=run, grid=grid, random=random, noise=noise)
@@ -232,9 +236,16 @@ def key_kind(key: str, faults: int) -> tuple[str | None, type | None]:
         if name not in FAULT_KEYS:
             return f"unknown fault key {name!r} in {key!r} (known: {', '.join(FAULT_KEYS)})", None
         return None, FAULT_KEYS[name]
+    if parts[0] == "errors":  # manufacturing errors: the scalar ones (docs/faults.md)
+        name = ".".join(parts[1:])
+        if name not in ERROR_KEYS:
+            return f"unknown key {name!r} in {key!r} (known in [errors]: {', '.join(ERROR_KEYS)})", None
+        if name == "planet_position_deg":
+            return "'errors.planet_position_deg' is a list per planet and cannot be swept", None
+        return None, float
     section, _, name = key.rpartition(".")
     if section not in SCHEMA:
-        return f"unknown key {key!r}: SECTION.KEY with a section of {', '.join(SCHEMA)}, or fault.N.KEY", None
+        return f"unknown key {key!r}: SECTION.KEY with a section of {', '.join(SCHEMA)}, errors.KEY or fault.N.KEY", None
     if name not in SCHEMA[section][1]:
         return f"unknown key {name!r} in {key!r} (known in [{section}]: {', '.join(SCHEMA[section][1])})", None
     if key == "gearset.planets":
@@ -268,6 +279,36 @@ def _base_problems(base: dict, swept: set[str]) -> list[str]:
             if names & swept:
                 continue
         out.append(f"[base] {problem}")
+    return out
+
+
+def _range_problems(base: dict, random: RandomDraws) -> list[str]:
+    """The rules a [random] range breaks at its ends, whatever the seed: each end set alone in the base config.
+
+    An integer range is drawn with both ends, a real one up to just below
+    ``high``; only the problems that name the drawn key count.
+    """
+    import copy
+
+    import numpy as np
+
+    from ..config.checks import Problem
+    from ..config.schema import gearset_from_dict
+    from .expand import apply_key
+
+    out = []
+    for key, (low, high) in random.ranges.items():
+        ends = (low, high) if isinstance(low, int) else (low, float(np.nextafter(high, low)))
+        for end in ends:
+            config = copy.deepcopy(base)
+            apply_key(config, key, end)
+            try:
+                gearset_from_dict(config)
+            except ConfigError as error:
+                for problem in error.problems:
+                    named = {problem.field, *problem.mentions} - {None} if isinstance(problem, Problem) else set()
+                    if key in {re.sub(r"^fault\[(\d+)\]", r"fault.\1", name) for name in named}:
+                        out.append(f"[random] {key!r} = [{low!r}, {high!r}] reaches {end!r}, where {problem}")
     return out
 
 

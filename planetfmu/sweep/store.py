@@ -237,7 +237,7 @@ def record_config(dataset, index: int) -> dict[str, Any]:
 
     config = json.loads(dataset.attrs["base_config"])
     plan = json.loads(dataset.attrs["plan"])
-    keys = list(plan["grid"]) + (list(plan["random"]["ranges"]) if plan["random"] else [])
+    keys = [key for key, _ in plan["grid"]] + ([key for key, _ in plan["random"]["ranges"]] if plan["random"] else [])
     for key in keys:
         value = dataset[key].values[index]
         apply_key(config, key, value.item() if hasattr(value, "item") else value)
