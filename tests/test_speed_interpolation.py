@@ -266,3 +266,14 @@ def test_linear_interpolation_is_checked_and_the_fmu_masters_refuse_it():
 
     with pytest.raises(InputError, match="interpolation 'linear'.*FMUs cannot take"):
         prepare_run(GEARSET, duration=0.01, revolutions=None, sample_rate=50e3, coupling="paper", inputs=linear, chunk_samples=100)
+
+
+def test_a_ramp_down_to_exactly_zero_speed_is_accepted():
+    # 2 rad/s at -500 rad/s^2 reaches 0 at 4 ms; the blocks cut the ramp where their own end speed comes
+    # out a rounding below 0, which must count as 0 (it was refused as a negative mesh frequency).
+    engine = Engine(GEARSET, input_speed=2.0)
+    samples = engine.advance_profile([0.0, 0.004, 0.006], [2.0, 0.0], TORQUE, slopes=[-500.0, 0.0],
+                                     sample_times=np.arange(1, 301) * 2e-5)
+    assert engine.input_speed == 0.0 and np.all(np.isfinite(samples.values))
+    with pytest.raises(InputError, match=">= 0 over every piece"):  # a real negative speed is still refused
+        Engine(GEARSET, input_speed=2.0).advance_profile([0.0, 0.005], [2.0], TORQUE, slopes=[-500.0])

@@ -46,7 +46,10 @@ class PhaseProfile:
         ends = rates + slopes * widths
         if knots[0] != 0 or not np.all(widths > 0) or not np.all(np.isfinite(knots)):
             raise InputError("phase profile knots must start at 0 and increase strictly")
-        if not (np.all(np.isfinite(rates)) and np.all(np.isfinite(slopes)) and np.all(rates >= 0) and np.all(ends >= 0)):
+        # A ramp down to exactly 0 may end a rounding below it: within 1e-12 of the piece's own scale is 0.
+        scale = np.maximum(np.abs(rates), np.abs(slopes * widths))
+        if not (np.all(np.isfinite(rates)) and np.all(np.isfinite(slopes)) and np.all(rates >= 0)
+                and np.all(ends >= -1e-12 * scale)):
             raise InputError("phase profile mesh frequencies must be finite and >= 0 over every piece")
         self.knots, self.rates, self.slopes, self.widths = knots, rates, slopes, widths
         increments = rates * widths + 0.5 * slopes * widths**2
