@@ -518,10 +518,11 @@ def _faults(args) -> None:
     print(f"wrote {len(result['figures'])} figures and {result['report']}")
 
 
-def _sweep(args) -> None:
+def _sweep(args) -> int:
     from .sweep.driver import sweep_command
 
-    sweep_command(args.plan, args.out, scheduler=args.scheduler, workers=args.workers)
+    summary = sweep_command(args.plan, args.out, scheduler=args.scheduler, workers=args.workers)
+    return 1 if summary.failed else 0  # a script sees failed records (the summary lists them; the store keeps them)
 
 
 _COMMANDS = {
@@ -545,7 +546,7 @@ def _terminated(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted; 143 on SIGTERM)."""
+    """Run the CLI; returns the exit status (0 ok, 1 a sweep with failed records, 2 bad input, 130 interrupted; 143 on SIGTERM)."""
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminated)
@@ -559,7 +560,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     try:
         args = _parser().parse_args(argv)
-        _COMMANDS[args.command](args)
+        status = _COMMANDS[args.command](args) or 0
         sys.stdout.flush()  # a reader that stopped early shows here, inside the handlers below
     # BrokenPipeError subclasses OSError, so it must be caught first.
     except BrokenPipeError:
@@ -579,7 +580,7 @@ def _main(argv: list[str] | None) -> int:
     except KeyboardInterrupt:
         print("planetfmu: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return status
 
 
 def _discard_stdout() -> None:

@@ -534,3 +534,14 @@ def test_cli_a_malformed_scheduler_address_exits_2(tmp_path, capsys):
         assert main(["sweep", str(tmp_path / "plan.toml"), "--out", str(tmp_path / "d.zarr"), "--scheduler", address]) == 2
         err = capsys.readouterr().err.strip()
         assert err.startswith("planetfmu: error: --scheduler") and "\n" not in err
+
+
+def test_cli_exit_status_is_1_when_records_failed(tmp_path, monkeypatch):
+    # The store keeps failed records and the summary lists them; a script sees them in the exit status.
+    import planetfmu.sweep.driver as driver
+
+    summaries = {"failed": driver.SweepSummary(store="d.zarr", records=2, completed=1, failed=[(0, "RuntimeError: x")]),
+                 "clean": driver.SweepSummary(store="d.zarr", records=2, completed=2)}
+    for name, status in (("failed", 1), ("clean", 0)):
+        monkeypatch.setattr(driver, "sweep_command", lambda *args, s=summaries[name], **kwargs: s)
+        assert main(["sweep", "plan.toml", "--out", str(tmp_path / "d.zarr")]) == status
