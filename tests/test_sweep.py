@@ -355,8 +355,12 @@ def _complete(path) -> int:
         return 0
 
 
+# 16 records of 0.25 s: several seconds of work, so the interrupt lands mid-sweep on a fast machine too.
+INTERRUPTED_PLAN = LONG_PLAN.replace("2300]", "2300, 2400, 2500, 2600, 2700, 2800, 2900, 3000, 3100, 3200, 3300]")
+
+
 def test_ctrl_c_then_rerun_completes_the_store(tmp_path, client):
-    (tmp_path / "plan.toml").write_text(LONG_PLAN)
+    (tmp_path / "plan.toml").write_text(INTERRUPTED_PLAN)
     out = tmp_path / "d.zarr"
     command = [sys.executable, "-m", "planetfmu.cli", "sweep", str(tmp_path / "plan.toml"), "--out", str(out),
                "--workers", "1"]
@@ -374,11 +378,11 @@ def test_ctrl_c_then_rerun_completes_the_store(tmp_path, client):
     assert process.returncode == 130, stderr
     assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
     done = _complete(out)
-    assert 2 <= done < 6
+    assert 2 <= done < 16
     status = zarr.open_group(out, mode="r")["status"][:]
     assert set(status.tolist()) <= {PENDING, COMPLETE}
     summary = run_sweep(load_plan(tmp_path / "plan.toml"), out, client=client)
-    assert (summary.skipped, summary.completed) == (done, 6 - done)
+    assert (summary.skipped, summary.completed) == (done, 16 - done)
     _assert_records_equal_simulate(out, noisy=False)
 
 
