@@ -27,6 +27,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/startup.py
 	$(BIN)/python benchmarks/record_files.py
 	$(BIN)/python benchmarks/speed_change.py
+	$(BIN)/python benchmarks/excitations.py
+	$(BIN)/python benchmarks/sweep.py
 
 clean:
 	rm -rf results build .pytest_cache
