@@ -355,8 +355,17 @@ def _complete(path) -> int:
         return 0
 
 
-# 16 records of 0.25 s: several seconds of work, so the interrupt lands mid-sweep on a fast machine too.
-INTERRUPTED_PLAN = LONG_PLAN.replace("2300]", "2300, 2400, 2500, 2600, 2700, 2800, 2900, 3000, 3100, 3200, 3300]")
+def _complete_error(path) -> str:
+    """Why :func:`_complete` reads 0 (for a failure message)."""
+    try:
+        return f"{int(np.sum(zarr.open_group(path, mode='r')['status'][:] == COMPLETE))} complete"
+    except Exception as error:
+        return f"{type(error).__name__}: {error}"
+
+
+# 16 records of 0.5 s: several seconds of work, so the interrupt lands mid-sweep on a fast machine too.
+INTERRUPTED_PLAN = LONG_PLAN.replace("2300]", "2300, 2400, 2500, 2600, 2700, 2800, 2900, 3000, 3100, 3200, 3300]").replace(
+    "duration = 0.25", "duration = 0.5")
 
 
 def test_ctrl_c_then_rerun_completes_the_store(tmp_path, client):
@@ -364,12 +373,15 @@ def test_ctrl_c_then_rerun_completes_the_store(tmp_path, client):
     out = tmp_path / "d.zarr"
     command = [sys.executable, "-m", "planetfmu.cli", "sweep", str(tmp_path / "plan.toml"), "--out", str(out),
                "--workers", "1"]
+    # A shell runs background jobs with SIGINT ignored, and children inherit that (Python then keeps it
+    # ignored): give the sweep the default disposition, as a terminal's Ctrl-C finds it.
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)
+                               start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 60
         while _complete(out) < 2 and time.monotonic() < deadline and process.poll() is None:
             time.sleep(0.05)
+        assert process.poll() is None, f"the sweep ended before 2 records were seen complete: {_complete_error(out)}"
         process.send_signal(signal.SIGINT)
         _, stderr = process.communicate(timeout=60)
     finally:
