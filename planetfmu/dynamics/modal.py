@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 
 from ..config import GearSet
-from ..errors import ConfigError, InputError
+from ..errors import ConfigError
 from .channels import ChannelLayout
 from .excitation import MeshExcitation
 from .kinematics import carrier_speed as carrier_speed_of
@@ -258,8 +258,7 @@ class _CycleData:
         self.input_speed = input_speed
         self.carrier_speed = carrier_speed_of(reduced.gearset, input_speed)
         self.mesh_frequency = mesh_frequency(reduced.gearset, self.carrier_speed)
-        S = schedule.segments
-        U = schedule.state_stiffness.shape[0]  # distinct stiffness states (U = S when healthy)
+        U = schedule.state_stiffness.shape[0]  # distinct stiffness states (as many as segments when healthy)
         m = reduced.state_size
         nr = m // 2
         damping = reduced._damping + self.carrier_speed * reduced._gyro

@@ -42,7 +42,7 @@ from ..dynamics.kinematics import kinematics
 from ..errors import InputError
 from ..runs.batch import simulate
 from ..runs.record import Record
-from ..signals.envelope import EnvelopeSpectrum, check_band, envelope_spectrum
+from ..signals.envelope import check_band, envelope_spectrum
 from .report import markdown_table
 
 __all__ = [
