@@ -1,14 +1,17 @@
 """Displacement errors along a changing speed: each segment's exciters at the segment's own rate.
 
 Within one block of :meth:`~.engine.Engine.advance_profile` a track's modal
-data are those of one speed, so its exciter modes (.excitation) turn at the
-block's mean mesh frequency while the mesh phase follows the profile.  That
+data are those of one speed (the block's mean, or an interpolation node), so
+its exciter modes (.excitation) turn at that speed's mesh frequency while the
+mesh phase follows the profile.  That
 is first order wrong in the speed's change over the block, and the forced
 response g = V^-1 B W / (mu - lambda) depends on the frequency too.  Here
 every constant-stiffness segment of the block takes the mean rate of the
 phase over the segment itself: the exciters are on the phase at every
 switching instant and the forced response follows the instantaneous
-frequency, with an error of second order in the segment's length.
+frequency, with an error of second order in the segment's length.  The
+track's own exciter modes serve only as coordinates (z_s = y - g_block zeta),
+so a block needs no data retimed to its rate.
 
 In segment e, with plain structural modal state y (x = V y) and exciter
 modal state zeta, both exact:

@@ -290,12 +290,15 @@ class Engine:
         self._held = math.inf
 
     def _hold_inputs(self, speed, torque) -> None:
-        """Check and apply new inputs (rad/s, N*m) at the current instant; refusals change nothing."""
+        """Check and apply new inputs (rad/s, N*m) at the current instant; refusals change nothing.
+
+        The callers (advance, step, step_means) have judged the torque against
+        the displacement errors (:meth:`_check_separation`) before anything was built.
+        """
         if speed == self.input_speed and torque == self.input_torque:
             return
         _check_inputs(speed, torque)
         speed, torque = float(speed), float(torque)
-        self._check_separation((speed,), torque)
         if speed == self.input_speed:
             for track in self._tracks:
                 track._change_inputs(speed, torque)
@@ -729,10 +732,6 @@ class Engine:
         parts, pieces = [], []
         for (a, b, speed), plan in zip(blocks, plans):
             data, weights, _, exact = plan if plan is not None else self._block_plan(speed)
-            if not exact and self.reduced.excitation is not None:
-                # The tracks' structural data may be a node's, but the exciters must turn at the block's
-                # mean mesh frequency: their phase is the mesh phase's (.excitation).
-                data = [d.retimed(speed * scale) for d in data]
             tracks = self._seeded_tracks(data, exact, x, speed, torque, lead)
             sub = profile.between(a, b)
             if sample_times is not None:
