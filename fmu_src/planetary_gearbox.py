@@ -1,6 +1,7 @@
 """PlanetaryGearbox: FMI 2.0 co-simulation slave over planetfmu's GearboxStream.
 
-Inputs input_speed (rad/s) and input_torque (N*m) are held over each
+Inputs input_speed (rad/s) and input_torque (N*m) on the sun or load_torque
+(N*m) on the carrier (one of them, the other 0) are held over each
 communication step; outputs are the state at its end (or, with the parameter
 antialias, the DAQ-like acquisition delayed by acquisition_delay_steps).
 Built with a frame size K > 1 (fixed at build, in the resources), each step
@@ -52,7 +53,7 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi2Slave):
         self._start_time = start_time  # the stream starts there at fmi2ExitInitializationMode
 
     def exit_initialization_mode(self):
-        self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque)
+        self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque, self.load_torque)
         out = self._stream.outputs()
         self._publish_scalars(out)
         if self._frame_size == 1:

@@ -47,7 +47,7 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi3Slave):
         self._clock_set = False  # the stream's clock taken from the first step
 
     def exit_initialization_mode(self):
-        self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque)
+        self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque, self.load_torque)
         self._clock_set = False
         out = self._stream.outputs()
         self._publish_scalars(out)

@@ -22,6 +22,7 @@ from fmpy import read_model_description  # noqa: E402
 
 from planetfmu.config import GearSet, Operation, ToothFault  # noqa: E402
 from planetfmu.dynamics.kinematics import kinematics  # noqa: E402
+from planetfmu.dynamics.flanges import sun_side_torque  # noqa: E402
 from planetfmu.errors import ConfigError, FmuError, InputError  # noqa: E402
 from planetfmu.fmi.build import build_fmus  # noqa: E402
 from planetfmu.fmi.variables import (  # noqa: E402
@@ -57,6 +58,7 @@ EXPECTED_UNITS = {
 # The unit of every variable, by what it is.
 EXPECTED_UNIT_OF = {
     "module": "m", "pressure_angle": "rad", "input_speed": "rad/s", "input_torque": "N.m",
+    "load_torque": "N.m", "sun_torque": "N.m", "ring_torque": "N.m",
     "carrier_angle": "rad", "carrier_speed": "rad/s", "mesh_frequency": "Hz", "ring_acc_x": "m/s2",
     "ring_acc_y": "m/s2", "damping_mass_coefficient": "1/s", "damping_stiffness_coefficient": "s",
     "ring_radius": "m", "carrier_radius": "m", "sensor_angle": "rad", "hann_alpha": "1", "hann_beta": "1",
@@ -169,6 +171,8 @@ def _library_refuses(fmu, spec, value):
             inputs = {"carrier_angle": 0.3, "v_1": 1.0, "v_2": 1.0, "v_3": 1.0, "v_4": 1.0, spec.name: value}
             signal, mf = transducer_sample(inputs["carrier_angle"], [inputs[f"v_{i}"] for i in range(1, 5)], GEARSET.sensor)
             assert np.all(np.isfinite([signal, *mf]))
+        elif spec.name == "load_torque":
+            GearboxStream(GEARSET, input_torque=sun_side_torque(GEARSET, 0.0, value))
         elif spec.causality == "input":
             GearboxStream(GEARSET, **{spec.name: value})
         elif fmu == "RingSensor":
@@ -266,7 +270,8 @@ def test_gearbox_outputs_after_init_are_what_initialisation_computes(fmus, descr
     gearset = gearset_from_parameters({**parameters, "sun_mass": 2.0}, GEARSET)
     stream = GearboxStream(gearset, antialias=antialias, input_speed=180.0, input_torque=275.0)
     out = stream.outputs()
-    expected = [out.carrier_angle, out.carrier_speed, 93 * out.carrier_speed / (2 * math.pi)] + out.values.tolist()
+    expected = [out.carrier_angle, out.carrier_speed, 93 * out.carrier_speed / (2 * math.pi), out.sun_torque,
+                out.ring_torque] + out.values.tolist()
     assert list(got.values()) == expected
     assert delay == stream.delay_steps == (17 if antialias else 0)
     assert got["ring_mesh_force_1"] != 0.0 and got["carrier_speed"] > 0

@@ -43,9 +43,10 @@ def test_fmpy_validation_finds_nothing(fmu_dir):
 
 def test_variable_names_units_and_bounds(fmu_dir):
     gearbox = {v.name: v for v in read_model_description(str(fmu_dir / "PlanetaryGearbox.fmu")).modelVariables}
-    assert {n for n, v in gearbox.items() if v.causality == "input"} == {"input_speed", "input_torque"}
+    assert {n for n, v in gearbox.items() if v.causality == "input"} == {"input_speed", "input_torque", "load_torque"}
     outputs = {n for n, v in gearbox.items() if v.causality == "output"}
-    expected = {"carrier_angle", "carrier_speed", "ring_acc_x", "ring_acc_y", "mesh_frequency", "acquisition_delay_steps"}
+    expected = {"carrier_angle", "carrier_speed", "ring_acc_x", "ring_acc_y", "mesh_frequency", "acquisition_delay_steps",
+                "sun_torque", "ring_torque"}
     expected |= {f"{p}_{i}" for p in ("v", "sun_mesh_force", "ring_mesh_force") for i in range(1, 5)}
     assert outputs == expected
     for name in ("sun_teeth", "ring_teeth", "module", "pressure_angle", "sun_mass", "planet_bearing_stiffness",

@@ -209,6 +209,7 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
     faults = _faults_from_list(data.pop("fault"), problems) if "fault" in data else ()
     error_values = _errors_from_table(data.pop("errors"), problems) if "errors" in data else {}
     sections = _flatten_sections(data, problems)
+    load_torque = _pop_load_torque(sections, problems)
     defaults = GearSet()
     parts: dict[str, Any] = {}
     for section, (attr, keys) in SCHEMA.items():
@@ -216,7 +217,8 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
         changes: dict[str, Any] = {}
         for key, value in given.items():
             if key not in keys:
-                problems.append(f"unknown key {key!r} in [{section}] (known: {', '.join(keys)})")
+                known = [*keys, "load_torque"] if section == "operation" else keys
+                problems.append(f"unknown key {key!r} in [{section}] (known: {', '.join(known)})")
                 continue
             field_name, factor = keys[key]
             if key in _INTEGER_KEYS:
@@ -232,6 +234,11 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
                 problems.append(Problem(f"{section}.{key}", f"must be a number, got {value!r}"))
         parts[attr] = dataclasses.replace(getattr(defaults, attr), **changes)
     errors = _expand_amplitudes(error_values, parts["geometry"].planets)
+    geometry = parts["geometry"]
+    if load_torque is not None and all(isinstance(z, int) and z > 0 for z in (geometry.sun_teeth, geometry.ring_teeth)):
+        # The carrier's load states the same operating point: its sun-side torque is the one truth.
+        sun_torque = load_torque * geometry.sun_teeth / (geometry.sun_teeth + geometry.ring_teeth)
+        parts["operation"] = dataclasses.replace(parts["operation"], input_torque=sun_torque)
     try:
         gearset = GearSet(**parts, faults=faults, errors=errors)
     except ConfigError as error:
@@ -239,6 +246,31 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
     if problems:
         raise ConfigError(problems)
     return gearset
+
+
+def _pop_load_torque(sections: dict[str, dict[str, Any]], problems: list) -> float | None:
+    """``[operation] load_torque`` (N*m on the carrier), taken out of ``sections``; None if not given or wrong.
+
+    The operating point's torque is given on one flange only: ``input_torque``
+    on the sun or ``load_torque`` on the carrier (docs/drivetrain.md).
+    """
+    operation = sections.get("operation")
+    if operation is None or "load_torque" not in operation:
+        return None
+    operation = dict(operation)
+    value = operation.pop("load_torque")
+    sections["operation"] = operation
+    if "input_torque" in operation:
+        problems.append(Problem(
+            "operation.load_torque",
+            "must not be given with input_torque: give the torque on one flange only "
+            "(input_torque on the sun or load_torque on the carrier)",
+        ))
+        return None
+    if not _is_number(value):
+        problems.append(Problem("operation.load_torque", f"must be a number (N*m), got {value!r}"))
+        return None
+    return float(value)
 
 
 def load_config(path: str | Path | None = None) -> GearSet:

@@ -549,7 +549,8 @@ class Engine:
         *,
         sample_times=None,
         mean_edges=None,
-    ) -> Samples | None:
+        step_mean: bool = False,
+    ):
         """Advance by ``duration`` (s) with the inputs held, and sample the outputs.
 
         Parameters
@@ -566,11 +567,15 @@ class Engine:
         mean_edges : array_like, optional
             Alternatively, increasing interval edges in [0, duration] (s):
             returns the exact mean of each output over each interval.
+        step_mean : bool
+            Also return the exact mean of each output over the whole call
+            (with ``sample_times`` or alone; not with ``mean_edges``).
 
         Returns
         -------
         Samples or None
             None when neither ``sample_times`` nor ``mean_edges`` is given.
+            With ``step_mean``: a pair (that, ndarray (channels,) of the means).
 
         Raises
         ------
@@ -582,17 +587,18 @@ class Engine:
         # Every argument is checked before anything changes (the new speed may itself be refused).
         speed, torque, sample_times, mean_edges = check_advance(
             duration, self.input_speed if input_speed is None else input_speed,
-            self.input_torque if input_torque is None else input_torque, sample_times, mean_edges,
+            self.input_torque if input_torque is None else input_torque, sample_times, mean_edges, step_mean,
         )
         self._check_separation((speed,), torque)
         self._prepare_hold(speed, duration)
         self._hold_inputs(speed, torque)
         if len(self._tracks) == 1 and self._block_left == math.inf:
-            return self._tracks[0].advance(duration, sample_times=sample_times, mean_edges=mean_edges)
+            return self._tracks[0].advance(duration, sample_times=sample_times, mean_edges=mean_edges, step_mean=step_mean)
         if mean_edges is not None:
             return self._advance_means(duration, mean_edges)
+        if step_mean:
+            return self._sample_with_mean(duration, sample_times)
         parts = []
-        slack = BLOCK * BLOCK_TOLERANCE
         for start, length in self._walk(duration):
             if len(self._tracks) == 1 and self._block_left == math.inf:
                 length = duration - start  # gone exact: the rest in one call
@@ -600,11 +606,7 @@ class Engine:
                 for track in self._tracks:
                     track.advance(length)
             else:
-                # A sample at a block end (to round-off) takes the blend before the
-                # restart, as step() returns.
-                low = 0 if start == 0 else int(np.searchsorted(sample_times, start + slack, side="right"))
-                high = int(np.searchsorted(sample_times, start + length + slack, side="right"))
-                inside = np.minimum(sample_times[low:high] - start, length) if high > low else None
+                inside = _inside(sample_times, start, length)
                 samples = [track.advance(length, sample_times=inside) for track in self._tracks]
                 if inside is not None:
                     parts.append(Samples(samples[0].times, samples[0].carrier_angle, self._blend([s.values for s in samples])))
@@ -614,6 +616,26 @@ class Engine:
         if sample_times is None:
             return None
         return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
+
+    def _sample_with_mean(self, duration: float, sample_times) -> tuple:
+        """:meth:`advance` with ``step_mean`` across block ends: (Samples or None, the call's mean outputs)."""
+        parts, total = [], np.zeros(self.output_count)
+        for start, length in self._walk(duration):
+            if len(self._tracks) == 1 and self._block_left == math.inf:
+                length = duration - start  # gone exact: the rest in one call
+            inside = None if sample_times is None else _inside(sample_times, start, length)
+            results = [track.advance(length, sample_times=inside, step_mean=True) for track in self._tracks]
+            if inside is not None:
+                first = results[0][0]
+                parts.append(Samples(first.times, first.carrier_angle, self._blend([r[0].values for r in results])))
+            total += self._blend([r[1] for r in results]) * length
+            self._after_piece(length)
+            if start + length >= duration:
+                break
+        mean = total / duration if duration > 0 else self.outputs()
+        if not parts:
+            return None, mean
+        return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values"))), mean
 
     def _advance_means(self, duration: float, edges: np.ndarray) -> Samples:
         """Means over ``edges`` across block ends: the means of the pieces, weighted by their widths."""
@@ -859,6 +881,18 @@ class Engine:
 def _check_inputs(speed, torque) -> None:
     require_input_speed(speed)
     require_finite("input_torque", torque)
+
+
+def _inside(sample_times: np.ndarray, start: float, length: float) -> np.ndarray | None:
+    """The sample times in the piece [start, start + length] of a call, relative to its start; None if none.
+
+    A sample at a block end (to round-off) takes the blend before the
+    restart, as step() returns.
+    """
+    slack = BLOCK * BLOCK_TOLERANCE
+    low = 0 if start == 0 else int(np.searchsorted(sample_times, start + slack, side="right"))
+    high = int(np.searchsorted(sample_times, start + length + slack, side="right"))
+    return np.minimum(sample_times[low:high] - start, length) if high > low else None
 
 
 def _mix(weights, arrays):

@@ -447,18 +447,29 @@ class ModalTrack:
         *,
         sample_times=None,
         mean_edges=None,
-    ) -> Samples | None:
-        """:meth:`Engine.advance <planetfmu.dynamics.engine.Engine.advance>` on this track's modal data."""
+        step_mean: bool = False,
+    ):
+        """:meth:`Engine.advance <planetfmu.dynamics.engine.Engine.advance>` on this track's modal data.
+
+        With ``step_mean``, returns (Samples or None, the outputs' mean over the whole call).
+        """
         speed, torque, sample_times, mean_edges = check_advance(
             duration, self._speed if input_speed is None else input_speed,
-            self._torque if input_torque is None else input_torque, sample_times, mean_edges,
+            self._torque if input_torque is None else input_torque, sample_times, mean_edges, step_mean,
         )
         self._change_inputs(speed, torque)
         cycles = self._dyn.mesh_frequency * duration
         if cycles > _MAX_CYCLES_PER_CALL:
-            return self._advance_in_pieces(duration, math.ceil(cycles / _MAX_CYCLES_PER_CALL), sample_times, mean_edges)
+            pieces = math.ceil(cycles / _MAX_CYCLES_PER_CALL)
+            if step_mean:
+                return self._sample_in_pieces_with_mean(duration, pieces, sample_times)
+            return self._advance_in_pieces(duration, pieces, sample_times, mean_edges)
+        if step_mean and duration == 0:
+            mean = self.outputs()
         event_times, event_segs, event_cycles, event_states = self._events(duration)
         result = None
+        if step_mean and duration > 0:
+            mean = self._mean_values(np.array([0.0, duration]), event_times, event_segs, event_states, duration)[0]
         if sample_times is not None:
             t = sample_times
             values = self._point_values(t, event_times, event_segs, event_states, duration)
@@ -473,7 +484,26 @@ class ModalTrack:
         self._z = np.exp(self._dyn.lam[k] * (duration - event_times[-1])) * event_states[-1]
         self._segment, self._cycle = k, int(event_cycles[-1])
         self._advance_clock(self._dyn.mesh_frequency, duration)
-        return result
+        return (result, mean) if step_mean else result
+
+    def _sample_in_pieces_with_mean(self, duration: float, pieces: int, sample_times):
+        """``advance(step_mean=True)`` of a long call in pieces: the pieces' means weighted by their lengths."""
+        cuts = np.arange(pieces + 1) * (duration / pieces)
+        cuts[-1] = duration
+        parts, total = [], 0.0
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            inside = None
+            if sample_times is not None:
+                chosen = sample_times[(sample_times >= a) & ((sample_times <= b) if b == duration else (sample_times < b))]
+                inside = np.minimum(chosen - a, b - a) if chosen.size else None
+            part, mean = self.advance(b - a, sample_times=inside, step_mean=True)
+            total = total + mean * (b - a)
+            if part is not None:
+                parts.append(part)
+        samples = None
+        if parts:
+            samples = Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
+        return samples, total / duration
 
     def _advance_in_pieces(self, duration: float, pieces: int, sample_times, mean_edges) -> Samples | None:
         """Long calls in pieces of at most _MAX_CYCLES_PER_CALL mesh cycles, so memory stays bounded.
@@ -774,7 +804,7 @@ def _check_inputs(speed, torque) -> None:
     require_finite("input_torque", torque)
 
 
-def check_advance(duration, speed, torque, sample_times, mean_edges):
+def check_advance(duration, speed, torque, sample_times, mean_edges, step_mean: bool = False):
     """The arguments of an ``advance`` call, checked: (speed, torque, sample_times, mean_edges).
 
     Raises
@@ -788,6 +818,8 @@ def check_advance(duration, speed, torque, sample_times, mean_edges):
         raise InputError(f"duration must be >= 0 s, got {duration!r}")
     _check_inputs(speed, torque)
     sample_times, mean_edges = check_sampling(sample_times, mean_edges, duration)
+    if step_mean and mean_edges is not None:
+        raise InputError("give mean_edges or step_mean, not both")
     return float(speed), float(torque), sample_times, mean_edges
 
 

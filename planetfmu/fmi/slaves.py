@@ -17,6 +17,7 @@ import importlib
 import pkgutil
 
 from ..config.checks import require_positive
+from ..dynamics.flanges import sun_side_torque
 from ..dynamics.kinematics import mesh_frequency
 from ..errors import ConfigError, InputError
 from ..runs.stream import GearboxStream
@@ -68,9 +69,10 @@ def not_initialised(name: str, fmi: str) -> str:
 class GearboxSlave:
     """The PlanetaryGearbox slave over the library's GearboxStream: parameters, stepping, state.
 
-    Inputs input_speed (rad/s) and input_torque (N*m) are held over each
-    communication step; the stream keeps the instance's time and refuses,
-    unchanged, every step it cannot take.  A subclass sets, in ``__init__``
+    Inputs input_speed (rad/s) and input_torque (N*m) on the sun or
+    load_torque (N*m) on the carrier (one of the two, the other 0) are held
+    over each communication step; the stream keeps the instance's time and
+    refuses, unchanged, every step it cannot take.  A subclass sets, in ``__init__``
     after registering its variables: ``_base`` (the build's gear set),
     ``_frame_size`` (K), ``_specs`` (the FMI 2 variable specs),
     ``_start_time`` (where the stream starts) and ``_stream = None``; and
@@ -80,7 +82,7 @@ class GearboxSlave:
     FMI = "fmi2"  # the FMI function prefix, for messages
     ERROR = None  # the tool's error status (Fmi2Status.error, Fmi3Status.error)
 
-    def _new_stream(self, parameters, input_speed, input_torque):
+    def _new_stream(self, parameters, input_speed, input_torque, load_torque=0.0):
         try:
             gearset = variables.gearset_from_parameters(parameters, self._base)
             return GearboxStream(
@@ -88,7 +90,7 @@ class GearboxSlave:
                 antialias=parameters["antialias"],
                 exact_speed=parameters["exact_speed"],
                 input_speed=input_speed,
-                input_torque=input_torque,
+                input_torque=sun_side_torque(gearset, input_torque, load_torque),
                 start_time=self._start_time,
                 frame_size=self._frame_size,
             )
@@ -130,7 +132,8 @@ class GearboxSlave:
             return False
         self._before_step(current_time)
         try:
-            out = self._stream.step(step_size, self.input_speed, self.input_torque, at=current_time)
+            torque = sun_side_torque(self._stream.gearset, self.input_torque, self.load_torque)
+            out = self._stream.step(step_size, self.input_speed, torque, at=current_time)
         except InputError as error:
             self.log(f"{where}: {variables.fmu_message(error)}", self.ERROR)
             return False
@@ -149,6 +152,8 @@ class GearboxSlave:
         self.carrier_angle = out.carrier_angle
         self.carrier_speed = out.carrier_speed
         self.mesh_frequency = mesh_frequency(self._stream.gearset, out.carrier_speed)
+        self.sun_torque = out.sun_torque
+        self.ring_torque = out.ring_torque
 
 
 class RingSensorSlave:

@@ -277,7 +277,7 @@ def _faults_from_parameters(values: Mapping[str, Any], base: GearSet) -> tuple:
     return tuple(faults)
 
 
-GEARBOX_OUTPUTS = ("carrier_angle", "carrier_speed", "mesh_frequency")
+GEARBOX_OUTPUTS = ("carrier_angle", "carrier_speed", "mesh_frequency", "sun_torque", "ring_torque")
 
 
 def frame_name(name: str, k: int) -> str:
@@ -312,6 +312,10 @@ def _gearbox_output_texts(n: int) -> dict:
         "carrier_angle": ("rad", "carrier angle in the fixed frame, unwrapped, 0 at the start time", {}),
         "carrier_speed": ("rad/s", "carrier speed", _NONNEGATIVE),
         "mesh_frequency": ("Hz", "gear mesh frequency", _NONNEGATIVE),
+        "sun_torque": ("N.m", "torque the gearbox takes from the input shaft (positive: power in), mean over the "
+                       "step, never delayed: sun teeth torque + J_eq * d(input_speed)/dt", {}),
+        "ring_torque": ("N.m", "torque the housing exerts on the ring to hold it (reaction on the mounts), mean "
+                        "over the step, never delayed", {}),
         "ring_acc_x": ("m/s2", "ring acceleration along x, carrier frame", {}),
         "ring_acc_y": ("m/s2", "ring acceleration along y, carrier frame", {}),
         "carrier_angle_frame": ("rad", "carrier angle at the sample's instant (delayed like the vibration)", {}),
@@ -385,8 +389,10 @@ def gearbox_variables(gearset: GearSet, frame_size: int = 1) -> list[VariableSpe
     specs += [
         _real("input_speed", op.input_speed, "rad/s", "sun (input) speed, held over each step", "input", "continuous",
               display_unit="rpm", **_NONNEGATIVE),
-        _real("input_torque", op.input_torque, "N.m", "torque on the sun, balanced by the carrier, held over each step",
-              "input", "continuous"),
+        _real("input_torque", op.input_torque, "N.m", "torque on the sun, balanced by the carrier, held over each "
+              "step (the vibration observer's load; 0 when load_torque loads the carrier)", "input", "continuous"),
+        _real("load_torque", 0.0, "N.m", "torque with which the driven machine resists at the carrier (positive: "
+              "power out), held over each step; input_torque must then be 0", "input", "continuous"),
     ]
     n = gearset.geometry.planets
     texts = _gearbox_output_texts(n)

@@ -44,6 +44,7 @@ import numpy as np
 from ..config import GearSet
 from ..config.checks import require_finite, require_positive
 from ..dynamics.engine import Engine
+from ..dynamics.flanges import FlangeMap
 from ..dynamics.kinematics import carrier_speed, kinematics
 from ..errors import InputError
 from ..signals.acquisition import AntiAliasFilter, Decimator
@@ -52,14 +53,20 @@ __all__ = ["GearboxStream", "StreamFrame", "StreamOutputs"]
 
 
 class StreamOutputs:
-    """Outputs of one step: carrier angle (rad), carrier speed (rad/s), channels."""
+    """Outputs of one step: carrier angle (rad), carrier speed (rad/s), channels, flange torques (N*m).
 
-    __slots__ = ("carrier_angle", "carrier_speed", "values")
+    ``sun_torque`` and ``ring_torque`` are the step's means, never delayed
+    (:class:`~planetfmu.dynamics.flanges.FlangeMap`); before the first step
+    the values at the instant.
+    """
 
-    def __init__(self, carrier_angle: float, carrier_speed: float, values: np.ndarray):
+    __slots__ = ("carrier_angle", "carrier_speed", "values", "sun_torque", "ring_torque")
+
+    def __init__(self, carrier_angle: float, carrier_speed: float, values: np.ndarray, torques: tuple[float, float]):
         self.carrier_angle = carrier_angle
         self.carrier_speed = carrier_speed
         self.values = values
+        self.sun_torque, self.ring_torque = torques
 
 
 class StreamFrame:
@@ -79,20 +86,29 @@ class StreamFrame:
         values for K = 1 with antialias (today's :class:`StreamOutputs`).
     carrier_speed : float
         Carrier speed at t + h (rad/s); delayed alike only for K = 1.
+    sun_torque, ring_torque : float
+        The flange torques, means over the step, never delayed (N*m).
     """
 
-    __slots__ = ("values", "carrier_angle_frame", "carrier_angle", "carrier_speed")
+    __slots__ = ("values", "carrier_angle_frame", "carrier_angle", "carrier_speed", "sun_torque", "ring_torque")
 
-    def __init__(self, values: np.ndarray, carrier_angle_frame: np.ndarray, carrier_angle: float, carrier_speed: float):
+    def __init__(
+        self, values: np.ndarray, carrier_angle_frame: np.ndarray, carrier_angle: float, carrier_speed: float,
+        torques: tuple[float, float],
+    ):
         self.values = values
         self.carrier_angle_frame = carrier_angle_frame
         self.carrier_angle = carrier_angle
         self.carrier_speed = carrier_speed
+        self.sun_torque, self.ring_torque = torques
 
     @classmethod
     def from_outputs(cls, outputs: StreamOutputs) -> "StreamFrame":
         """The frame of one sample holding ``outputs`` (K = 1), its scalars as they are."""
-        return cls(outputs.values[None, :], np.array([outputs.carrier_angle]), outputs.carrier_angle, outputs.carrier_speed)
+        return cls(
+            outputs.values[None, :], np.array([outputs.carrier_angle]), outputs.carrier_angle, outputs.carrier_speed,
+            (outputs.sun_torque, outputs.ring_torque),
+        )
 
 
 class GearboxStream:
@@ -155,6 +171,7 @@ class GearboxStream:
         self._history: deque[tuple[float, float]] = deque()  # (angle, carrier speed) at step ends (K = 1)
         self._angles = np.zeros(0)  # K > 1 with antialias: angles of the last D sample instants (rad)
         self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
+        self._flanges = FlangeMap(gearset)
 
     @property
     def time(self) -> float:
@@ -267,7 +284,10 @@ class GearboxStream:
     def outputs(self) -> StreamOutputs:
         """Point values at the current instant (before the first step, also with antialias)."""
         engine = self.engine
-        return StreamOutputs(engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed), engine.outputs())
+        values = engine.outputs()
+        return StreamOutputs(
+            engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed), values, self._flanges.torques(values, 0.0)
+        )
 
     def step_frame(self, step_size: float, input_speed: float, input_torque: float, *, at: float | None = None) -> StreamFrame:
         """:meth:`step`, always as a :class:`StreamFrame` (for K = 1 one sample, scalars as in :class:`StreamOutputs`)."""
@@ -310,8 +330,11 @@ class GearboxStream:
         if self.frame_size > 1:
             out = self._step_frame(step_size, input_speed, input_torque)
         elif not self.antialias:
-            values = self.engine.step(step_size, input_speed, input_torque)
-            out = StreamOutputs(self.engine.carrier_angle, self._carrier_speed(self.engine.input_speed), values)
+            engine = self.engine
+            previous = engine.input_speed
+            means = engine.step_means(step_size, input_speed, input_torque, 1)[0]
+            torques = self._torques(means, (previous, engine.input_speed), step_size)
+            out = StreamOutputs(engine.carrier_angle, self._carrier_speed(engine.input_speed), engine.outputs(), torques)
         elif self._step_size is None:
             out = self._begin_acquisition(step_size, input_speed, input_torque)
         elif abs(step_size - self._step_size) > 1e-9 * self._step_size:
@@ -332,10 +355,12 @@ class GearboxStream:
         if not self.antialias:
             times = np.arange(1, K + 1) * (step_size / K)
             times[-1] = step_size
-            samples = self.engine.advance(step_size, input_speed, input_torque, sample_times=times)
             engine = self.engine
+            previous = engine.input_speed
+            samples, means = engine.advance(step_size, input_speed, input_torque, sample_times=times, step_mean=True)
             return StreamFrame(
-                samples.values, samples.carrier_angle, engine.carrier_angle, self._carrier_speed(engine.input_speed)
+                samples.values, samples.carrier_angle, engine.carrier_angle, self._carrier_speed(engine.input_speed),
+                self._torques(means, (previous, engine.input_speed), step_size),
             )
         if self._step_size is None:
             return self._begin_frames(step_size, input_speed, input_torque)
@@ -392,12 +417,13 @@ class GearboxStream:
         pushed only after it succeeded and ``angles`` is not modified.
         """
         K = self.frame_size
-        start_angle = engine.carrier_angle
+        start_angle, previous = engine.carrier_angle, engine.input_speed
         # advance() with interval edges, not step_means(): with L*K intervals over
         # several switching instants its per-segment path is ~50 times faster.
         edges = np.arange(intervals * K + 1) * (step_size / (intervals * K))
         edges[-1] = step_size
         means = engine.advance(step_size, input_speed, input_torque, mean_edges=edges).values
+        torques = self._torques(np.diff(edges) @ means / step_size, (previous, engine.input_speed), step_size)
         speed = self._carrier_speed(engine.input_speed)
         new = np.empty(K)
         new[:-1] = start_angle + speed * (np.arange(1, K) * (step_size / K))
@@ -405,7 +431,7 @@ class GearboxStream:
         values = fir.push(means)
         line = np.concatenate([angles, new])
         # The filter's centre is D samples back: report the angles of those instants.
-        return StreamFrame(values, line[:K], engine.carrier_angle, speed), line[K:]
+        return StreamFrame(values, line[:K], engine.carrier_angle, speed, torques), line[K:]
 
     def _check_time(self, at, step_size: float) -> float:
         at = require_finite("communication point", at)
@@ -435,14 +461,19 @@ class GearboxStream:
         Only the engine can refuse (invalid inputs), and it does so before it
         changes anything, so a refused step leaves all three as they were.
         """
+        previous = engine.input_speed
         means = engine.step_means(step_size, input_speed, input_torque, intervals)
         history.append((engine.carrier_angle, self._carrier_speed(engine.input_speed)))
         values = fir.push(means)
         if values.shape[0] == 0:
             return None
-        # The filter's centre is D steps back: report that instant's angle and speed.
+        # The filter's centre is D steps back: report that instant's angle and speed; the torques are this step's.
         angle, speed = history[0]
-        return StreamOutputs(angle, speed, values[0])
+        return StreamOutputs(angle, speed, values[0], self._torques(means.mean(axis=0), (previous, engine.input_speed), step_size))
+
+    def _torques(self, step_means: np.ndarray, speeds: tuple[float, float], step_size: float) -> tuple[float, float]:
+        """(sun_torque, ring_torque) of a step (N*m) from its output means and the sun speeds before and in it (rad/s)."""
+        return self._flanges.torques(step_means, (speeds[1] - speeds[0]) / step_size)
 
 
 def _check_frame_size(frame_size) -> int:
