@@ -118,11 +118,31 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--sample-rate", type=float, metavar="HZ",
                    help="sample rate the system files' step gives, K/step (default 50000)")
     p.add_argument("--no-antialias", action="store_true", help="system files set the gearbox's antialias to false")
-    p.add_argument("--frame-size", type=int, default=1, metavar="K",
-                   help="samples per communication step, fixed at build (default 1: scalar outputs)")
+    p.add_argument("--frame-size", type=int, metavar="K",
+                   help="samples per communication step, fixed at build (default 1: scalar outputs; 50 with --drivetrain)")
     p.add_argument("--step", type=float, metavar="H",
                    help="communication step the system files state, in s (default K/--sample-rate)")
     fmi_version_option(p, "2 (default): FMI 2.0 with pythonfmu; 3: FMI 3.0 with pythonfmu3, *_fmi3.fmu, frames as arrays")
+
+    p.add_argument("--drivetrain", action="store_true",
+                   help="also build the Motor, Shaft and Load FMUs and write the drivetrain's "
+                        "OspSystemStructure_drivetrain_K<K>.xml and Drivetrain_K<K>.ssp (K = --frame-size)")
+
+    p = sub.add_parser("drivetrain", help="run the five-FMU drivetrain (motor, gearbox, shaft, load, sensor) from rest "
+                                          "through a load step; write its CSV files, summary.json and figures")
+    config_option(p)
+    p.add_argument("--master", choices=("fmpy", "libcosim"), default="fmpy", help="co-simulation engine (default fmpy)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time in s (default 6)")
+    p.add_argument("--step", type=float, metavar="H", help="communication step in s (default 0.001)")
+    p.add_argument("--frame-size", type=int, metavar="K", help="vibration samples per step (default 50: 50 kHz at 1 ms)")
+    p.add_argument("--ramp-time", type=float, metavar="S", help="the speed command's ramp from rest, s (default 2)")
+    p.add_argument("--target-rpm", type=float, metavar="RPM", help="sun speed commanded after the ramp (default the config's)")
+    p.add_argument("--load-step-time", type=float, metavar="S", help="when the load steps, s (default 4)")
+    p.add_argument("--load-step", type=float, metavar="F", help="the step, a fraction of the nominal load (default 0.2)")
+    p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder: drivetrain.csv, vibration.csv, summary.json, figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--progress", action="store_true", help="show a progress bar")
 
     p = sub.add_parser("analyze", help="order, envelope and synchronous-average diagnostics of a record, with fault frequencies")
     p.add_argument("record", metavar="FILE.csv|FILE.npz", help="record written by 'planetfmu simulate' or 'cosim'")
@@ -340,8 +360,10 @@ def _build_fmus(args) -> None:
 
     gearset = load_config(args.config)
     # Options that only the system files use are refused without --system, not ignored.
-    if not args.system and (args.step is not None or args.sample_rate is not None or args.no_antialias):
-        raise InputError("--step, --sample-rate and --no-antialias set the system files: give them with --system")
+    if not (args.system or args.drivetrain) and (args.step is not None or args.sample_rate is not None or args.no_antialias):
+        raise InputError("--step, --sample-rate and --no-antialias set the system files: give them with --system or --drivetrain")
+    if args.frame_size is None:
+        args.frame_size = 50 if args.drivetrain else 1
     if args.step is not None and args.sample_rate is not None:
         raise InputError("give either --step (the communication step) or --sample-rate, not both")
     if args.fmi_version == "3" and args.system:
@@ -357,6 +379,8 @@ def _build_fmus(args) -> None:
     for path in (built.gearbox, built.sensor):
         state = "built" if path.stem in built.rebuilt else "up to date"
         print(f"{path} ({state})")
+    if args.drivetrain:
+        _build_drivetrain(gearset, args)
     if args.system:
         if args.step is not None:
             if not (math.isfinite(args.step) and args.step > 0):
@@ -371,6 +395,42 @@ def _build_fmus(args) -> None:
             gearset, args.out, step_size=step, antialias=not args.no_antialias, frame_size=args.frame_size
         ):
             print(path)
+
+
+def _build_drivetrain(gearset, args) -> None:
+    from .masters.drivetrain import prepare, write_system
+    from .masters.drivetrain_scenario import DrivetrainScenario
+
+    if args.fmi_version == "3":
+        raise InputError("--drivetrain builds FMI 2.0 FMUs (libcosim 0.0.6 has no FMI 3.0 support): drop --fmi-version 3")
+    scenario = DrivetrainScenario.with_options(
+        frame_size=args.frame_size, step=args.step, antialias=False if args.no_antialias else None
+    )
+    setup = prepare(gearset, scenario, args.out, force=args.force)
+    for path in (setup.fmus["motor"], setup.fmus["shaft"], setup.fmus["load"]):
+        print(path)
+    for path in write_system(gearset, scenario, setup, args.out):
+        print(path)
+
+
+def _drivetrain(args) -> int:
+    from .masters.drivetrain import run
+    from .masters.drivetrain_scenario import DrivetrainScenario
+
+    gearset = load_config(args.config)
+    target = None if args.target_rpm is None else args.target_rpm * 2 * math.pi / 60
+    scenario = DrivetrainScenario.with_options(
+        duration=args.duration, step=args.step, frame_size=args.frame_size, ramp_time=args.ramp_time,
+        target_speed=target, load_step_time=args.load_step_time, load_step=args.load_step,
+    )
+    data = run(gearset, scenario, args.out, master=args.master, fmu_dir=args.fmu_dir, progress=args.progress,
+               figures=not args.no_figures)
+    steady = data.get("steady") or {}
+    print(json.dumps({key: data[key] for key in ("master", "completed", "simulated_time_s", "wall_time_s",
+                                                  "real_time_factor")} | {"power_ratio": steady.get("power_ratio")}))
+    if data["error"]:
+        raise FmuError(data["error"])
+    return 0
 
 
 def _parse_harmonics(text: str) -> list[int]:
@@ -537,6 +597,7 @@ _COMMANDS = {
     "analyze": _analyze,
     "faults": _faults,
     "sweep": _sweep,
+    "drivetrain": _drivetrain,
 }
 
 

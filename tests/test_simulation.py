@@ -99,7 +99,8 @@ def test_torque_step_from_input_schedule(paper_gearset, tmp_path):
     "text, fragment",
     [
         ("speed,input_torque\n0,1\n", "first column must be 'time'"),
-        ("time,input_power\n0,1\n", "must be one or both of"),
+        ("time,input_power\n0,1\n", "must be input_speed and/or one torque"),
+        ("time,input_torque,load_torque\n0,1,2\n", "input_torque .on the sun. or load_torque"),
         ("time,input_speed\n0,10\n0,20\n", "strictly increasing"),
         ("time,input_speed\n0,-5\n", "input_speed must be >= 0"),
         ("time,input_torque\n0,nan\n", "input_torque must be finite"),

@@ -25,7 +25,7 @@ from ..errors import InputError
 
 __all__ = ["InputSchedule", "INPUT_COLUMNS", "INTERPOLATIONS"]
 
-INPUT_COLUMNS = ("input_speed", "input_torque")
+INPUT_COLUMNS = ("input_speed", "input_torque", "load_torque")
 INTERPOLATIONS = ("hold", "linear")
 _ROUND_OFF = 1e-12  # relative: instants this close before a row's time take that row
 
@@ -115,10 +115,13 @@ class InputSchedule:
 
     @classmethod
     def from_csv(cls, path: str | Path, defaults: GearSet | None = None, interpolation: str = "hold") -> "InputSchedule":
-        """Read ``time`` then ``input_speed`` and/or ``input_torque`` columns.
+        """Read ``time`` then ``input_speed`` and/or ``input_torque`` or ``load_torque`` columns.
 
         A missing input column takes the operating point of ``defaults``
         (the paper's Table 1 when None); ``interpolation`` as the attribute.
+        ``load_torque`` (N*m, on the carrier) states the torque on the other
+        flange: it becomes the sun torque load*Zs/(Zs + Zr) of ``defaults``'s
+        teeth, and cannot come with ``input_torque``.
 
         Raises
         ------
@@ -140,10 +143,10 @@ class InputSchedule:
         if header[0] != "time":
             raise InputError(f"input file {str(path)!r}: the first column must be 'time', got {header[0]!r}")
         unknown = [name for name in header[1:] if name not in INPUT_COLUMNS]
-        if unknown or len(set(header)) != len(header) or len(header) < 2:
+        if unknown or len(set(header)) != len(header) or len(header) < 2 or {"input_torque", "load_torque"} <= set(header):
             raise InputError(
-                f"input file {str(path)!r}: columns after 'time' must be one or both of "
-                f"{', '.join(INPUT_COLUMNS)}, got {', '.join(header[1:]) or 'none'}"
+                f"input file {str(path)!r}: columns after 'time' must be input_speed and/or one torque, "
+                f"input_torque (on the sun) or load_torque (on the carrier), got {', '.join(header[1:]) or 'none'}"
             )
         for number, row in enumerate(rows[1:], start=2):
             if len(row) != len(header):
@@ -156,6 +159,9 @@ class InputSchedule:
         n = data.shape[0]
         speed = columns.get("input_speed", np.full(n, defaults.operation.input_speed))
         torque = columns.get("input_torque", np.full(n, defaults.operation.input_torque))
+        if "load_torque" in columns:
+            g = defaults.geometry
+            torque = columns["load_torque"] * g.sun_teeth / (g.sun_teeth + g.ring_teeth)  # as the FMU computes it
         try:
             return cls(columns["time"], speed, torque, interpolation)
         except InputError as error:

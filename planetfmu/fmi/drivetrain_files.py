@@ -1,0 +1,146 @@
+"""System descriptions of the drivetrain for other masters: an OSP system structure and an SSP package.
+
+The drivetrain (:mod:`planetfmu.masters.drivetrain_scenario`) is five FMUs:
+Motor -> PlanetaryGearbox (sun) ; PlanetaryGearbox (carrier) -> Shaft -> Load;
+PlanetaryGearbox -> RingSensor (frames).
+
+* ``OspSystemStructure_drivetrain_K<K>.xml``: libcosim's system structure, the
+  fixed-step algorithm at the communication step, every instance's start
+  values (parameters and inputs) as ``InitialValues``; the mechanical
+  flanges connected as ``VariableGroupConnection`` s between the angular
+  mechanical ports that each FMU's ``<model>_OspModelDescription.xml``
+  declares (libcosim checks that the ports fit), the frames as plain
+  ``VariableConnection`` s.
+* ``Drivetrain_K<K>.ssp``: the SSP package, the five FMUs, ``SystemStructure.ssd``
+  with the same connections variable by variable, and one parameter set
+  per component.
+
+The master's inputs (the motor's ``speed_command``, the load's
+``external_torque``) are left unconnected: a master drives them (SSP 1.0
+has no signal sources).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from .system_files import SSD_NAMESPACES, _pretty
+
+__all__ = ["drivetrain_osp_structure", "drivetrain_ssd", "write_drivetrain_package", "typed_value"]
+
+_OSP_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
+
+
+def typed_value(value) -> tuple[str, str]:
+    """(FMI type, text) of a start value: bool -> Boolean, int -> Integer, else Real."""
+    if isinstance(value, bool):
+        return "Boolean", "true" if value else "false"
+    if isinstance(value, int):
+        return "Integer", str(value)
+    return "Real", repr(float(value))
+
+
+def drivetrain_osp_structure(
+    sources: dict[str, str], start_values: dict[str, dict], step_size: float,
+    port_connections, variable_connections,
+) -> bytes:
+    """The OspSystemStructure document of the drivetrain.
+
+    Parameters
+    ----------
+    sources : dict
+        Instance -> FMU path (relative to the document, or absolute).
+    start_values : dict
+        Instance -> {variable: value} (Python bool, int or float).
+    step_size : float
+        The communication step (s).
+    port_connections : iterable of (instance, port, instance, port)
+        Variable groups to connect.
+    variable_connections : iterable of (instance, output, instance, input)
+        Single variables to connect.
+    """
+    ET.register_namespace("", _OSP_NAMESPACE)
+    q = lambda tag: f"{{{_OSP_NAMESPACE}}}{tag}"  # noqa: E731
+    root = ET.Element(q("OspSystemStructure"), version="0.1")
+    ET.SubElement(root, q("StartTime")).text = "0.0"
+    ET.SubElement(root, q("BaseStepSize")).text = repr(step_size)
+    ET.SubElement(root, q("Algorithm")).text = "fixedStep"
+    simulators = ET.SubElement(root, q("Simulators"))
+    for name, source in sources.items():
+        simulator = ET.SubElement(simulators, q("Simulator"), name=name, source=source, stepSize=repr(step_size))
+        values = start_values.get(name, {})
+        if values:
+            initial = ET.SubElement(simulator, q("InitialValues"))
+            for variable, value in values.items():
+                kind, text = typed_value(value)
+                element = ET.SubElement(initial, q("InitialValue"), variable=variable)
+                ET.SubElement(element, q(kind), value=text)
+    links = ET.SubElement(root, q("Connections"))
+    for a, port_a, b, port_b in port_connections:
+        link = ET.SubElement(links, q("VariableGroupConnection"))
+        ET.SubElement(link, q("VariableGroup"), simulator=a, name=port_a)
+        ET.SubElement(link, q("VariableGroup"), simulator=b, name=port_b)
+    for a, output, b, target in variable_connections:
+        link = ET.SubElement(links, q("VariableConnection"))
+        ET.SubElement(link, q("Variable"), simulator=a, name=output)
+        ET.SubElement(link, q("Variable"), simulator=b, name=target)
+    return _pretty(root)
+
+
+def drivetrain_ssd(files: dict[str, str], connections, connectors: dict[str, list[tuple[str, str]]]) -> bytes:
+    """The SystemStructure.ssd of the drivetrain package.
+
+    Parameters
+    ----------
+    files : dict
+        Instance -> FMU file name inside the package's resources/.
+    connections : iterable of (instance, output, instance, input)
+    connectors : dict
+        Instance -> [(variable, "input" | "output")] to declare (Real).
+    """
+    for prefix, uri in SSD_NAMESPACES.items():
+        ET.register_namespace(prefix, uri)
+    d = lambda tag: f"{{{SSD_NAMESPACES['ssd']}}}{tag}"  # noqa: E731
+    c = lambda tag: f"{{{SSD_NAMESPACES['ssc']}}}{tag}"  # noqa: E731
+    root = ET.Element(d("SystemStructureDescription"), version="1.0", name="Drivetrain")
+    system = ET.SubElement(root, d("System"), name="drivetrain")
+    elements = ET.SubElement(system, d("Elements"))
+    for name, file_name in files.items():
+        component = ET.SubElement(
+            elements, d("Component"), name=name, source=f"resources/{file_name}", type="application/x-fmu-sharedlibrary"
+        )
+        declared = ET.SubElement(component, d("Connectors"))
+        for variable, kind in connectors.get(name, []):
+            connector = ET.SubElement(declared, d("Connector"), name=variable, kind=kind)
+            ET.SubElement(connector, c("Real"))
+        bindings = ET.SubElement(component, d("ParameterBindings"))
+        ET.SubElement(bindings, d("ParameterBinding"), source=f"resources/{name}.ssv")
+    links = ET.SubElement(system, d("Connections"))
+    for a, output, b, target in connections:
+        ET.SubElement(links, d("Connection"), startElement=a, startConnector=output, endElement=b, endConnector=target)
+    ET.SubElement(root, d("DefaultExperiment"), startTime="0.0")
+    return _pretty(root)
+
+
+def _parameter_set(values: dict) -> bytes:
+    ET.register_namespace("ssv", SSD_NAMESPACES["ssv"])
+    q = lambda tag: f"{{{SSD_NAMESPACES['ssv']}}}{tag}"  # noqa: E731
+    root = ET.Element(q("ParameterSet"), version="1.0", name="planetfmu")
+    parameters = ET.SubElement(root, q("Parameters"))
+    for name, value in values.items():
+        kind, text = typed_value(value)
+        parameter = ET.SubElement(parameters, q("Parameter"), name=name)
+        ET.SubElement(parameter, q(kind), value=text)
+    return _pretty(root)
+
+
+def write_drivetrain_package(path: Path, fmus: dict[str, Path], ssd: bytes, parameters: dict[str, dict]) -> Path:
+    """Write the SSP package ``path``: the ssd, the FMUs and a parameter set per instance."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("SystemStructure.ssd", ssd)
+        for name, fmu in fmus.items():
+            archive.write(fmu, f"resources/{Path(fmu).name}")
+            archive.writestr(f"resources/{name}.ssv", _parameter_set(parameters.get(name, {})))
+    return path
