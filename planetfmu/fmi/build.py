@@ -42,7 +42,7 @@ __all__ = ["FMU_SCRIPTS", "build_fmus", "build_fmu", "BuiltFmus", "DEFAULT_FMU_D
 FMU_SCRIPTS = {"PlanetaryGearbox": "planetary_gearbox.py", "RingSensor": "ring_sensor.py"}
 # What an FMU bundles: the library's layers up to its FMI interface, whole
 # subpackages; never the masters, reports or CLI (they need fmpy, matplotlib).
-_BUNDLED_PACKAGES = ("config", "dynamics", "signals", "runs", "fmi")
+_BUNDLED_PACKAGES = ("config", "dynamics", "signals", "runs", "drivetrain", "fmi")
 _BUNDLED_FILES = ("__init__.py", "_lazy.py", "errors.py")
 _LIBRARY_LINE = re.compile(r'^LIBRARY = "planetfmu".*$', re.MULTILINE)
 
@@ -112,12 +112,15 @@ def build_fmu(
 
 
 def _build_one(
-    name: str, script_path: Path, gearset_json: str, out_dir: Path, force: bool, frame_size: int = 1
+    name: str, script_path: Path, gearset_json: str, out_dir: Path, force: bool, frame_size: int = 1,
+    declared: FmuDeclarations | None = None,
 ) -> tuple[Path, bool]:
+    """Build one FMI 2 FMU; ``declared`` (default: :func:`.variables.declarations` of ``name``) completes its description."""
     from pythonfmu import FmuBuilder
 
-    gearset = gearset_from_dict(json.loads(gearset_json))
-    declared = declarations(name, gearset, frame_size)  # also checks frame_size
+    if declared is None:
+        gearset = gearset_from_dict(json.loads(gearset_json))
+        declared = declarations(name, gearset, frame_size)  # also checks frame_size
 
     def build(script: Path, project_files: list[Path], staging: Path) -> Path:
         capabilities = declared.capabilities if declared else dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
@@ -323,7 +326,12 @@ def build_fmus(
     ConfigError
         If ``frame_size`` is not an integer >= 1.
     """
-    return _build_pair(gearset, out_dir, force, frame_size, FMU_SCRIPTS, _build_one)
+    built = _build_pair(gearset, out_dir, force, frame_size, FMU_SCRIPTS, _build_one)
+    if frame_size == 1:  # OSP-IS files are named after the model, which FMUs of every K share: K = 1 only
+        from .osp import write_model_descriptions
+
+        write_model_descriptions(out_dir, ("PlanetaryGearbox", "RingSensor"), gearset)
+    return built
 
 
 def _build_pair(gearset, out_dir, force: bool, frame_size: int, scripts: dict, build_one) -> BuiltFmus:

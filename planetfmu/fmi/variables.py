@@ -144,6 +144,11 @@ UNITS: dict[str, dict[str, int]] = {
     "N/m": {"kg": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "m/s2": {"m": 1, "s": -2},
+    # the drivetrain FMUs (planetfmu.fmi.drivetrain_variables)
+    "kg.m2": {"kg": 1, "m": 2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "N.m.s2/rad2": {"kg": 1, "m": 2, "rad": -2},
 }
 # Display units (value in the unit = factor * value in SI): the TOML schema's.
 DISPLAY_UNITS: dict[str, tuple[str, float]] = {
