@@ -17,9 +17,11 @@ from pathlib import Path
 
 from ..config import GearSet
 from ..errors import InputError
-from ..fmi.build import DEFAULT_FMU_DIR, build_drivetrain_fmus, build_fmus
+from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
+from ..fmi.build_drivetrain import build_drivetrain_fmus
 from ..fmi.drivetrain_files import drivetrain_osp_structure, drivetrain_ssd, write_drivetrain_package
 from ..fmi.drivetrain_variables import drivetrain_variables
+from ..fmi.osp import write_model_descriptions
 from ..fmi.variables import WINDOW_CODES, gearbox_variables, sensor_variables
 from .chain import parameters as parameter_starts
 from .drivetrain_record import DrivetrainWiring
@@ -68,7 +70,10 @@ def prepare(gearset: GearSet, scenario: DrivetrainScenario, fmu_dir=DEFAULT_FMU_
     the nominal load at the target speed.
     """
     built = build_fmus(gearset, fmu_dir, force=force, frame_size=scenario.frame_size)
-    components = build_drivetrain_fmus(fmu_dir, force=force)
+    # libcosim finds an FMU's OSP model description by its model name, the same for every frame size;
+    # its flanges are the same scalars for every K.
+    write_model_descriptions(fmu_dir, ("PlanetaryGearbox", "RingSensor"), gearset)
+    components = {name: path for name, (path, _) in build_drivetrain_fmus(fmu_dir, force=force).items()}
     fmus = {"motor": components["Motor"], "gearbox": built.gearbox, "shaft": components["Shaft"],
             "load": components["Load"], "sensor": built.sensor}
     specs = _specs(gearset, scenario.frame_size)

@@ -49,7 +49,7 @@ DRIVETRAIN_COLUMNS = {
     "ring_torque": ("N.m", "torque the housing exerts on the ring, mean over the step ending at t_m"),
     "shaft_torque": ("N.m", "shaft torque at t_m: the gearbox's load_torque and the load's drive over the next step"),
     "load_speed": ("rad/s", "load speed at t_m"),
-    "load_torque": ("N.m", "the load machine's resisting torque at t_m (fan law plus the external step)"),
+    "load_torque": ("N.m", "the load machine's resisting torque at t_m: its fan law plus the load step"),
 }
 # column -> (instance, output variable); time and speed_command come from the master
 DRIVETRAIN_SOURCES = {
@@ -145,6 +145,8 @@ def drivetrain_row(wiring: DrivetrainWiring, values: np.ndarray, t: float) -> np
             row[i] = t
         elif column == "speed_command":
             row[i] = values[wiring.size]  # the first master input
+        elif column == "load_torque":  # the law's torque less the driving external torque (the step)
+            row[i] = values[wiring.columns[column]] - values[wiring.size + 1]
         else:
             row[i] = values[wiring.columns[column]]
     return row
@@ -238,8 +240,8 @@ def summary(gearset: GearSet, scenario: DrivetrainScenario, files: DrivetrainFil
     }
     out["real_time_factor"] = out["simulated_time_s"] / wall_time if wall_time > 0 else math.inf
     end = float(table["time"][-1]) if done else 0.0
-    steps = np.nonzero(table["time"][:-1] >= end - scenario.steady_window - 1e-9 * scenario.step)[0] if done else []
-    if len(steps) == 0 or end < scenario.steady_window * (1 - 1e-9):
+    steps = np.nonzero(table["time"][:-1] >= end - scenario.window - 1e-9 * scenario.step)[0] if done else []
+    if len(steps) == 0 or end < scenario.window * (1 - 1e-9):
         return out
     before, after = steps, steps + 1
     power_in = table["sun_torque"][after] * table["motor_speed"][before]
@@ -273,9 +275,9 @@ def _load_step(scenario: DrivetrainScenario, files: DrivetrainFiles) -> dict | N
     if not files.ring_mesh_force or scenario.load_step_time >= scenario.duration:
         return None
     times, forces = np.array(files.ring_mesh_force).T
-    start = max(0.0, scenario.load_step_time - scenario.steady_window)
+    start = max(0.0, scenario.load_step_time - scenario.window)
     before = forces[(times >= start) & (times < scenario.load_step_time)]
-    after = forces[times >= scenario.duration - scenario.steady_window]
+    after = forces[times >= scenario.duration - scenario.window]
     if before.size == 0 or after.size == 0:
         return None
     return {

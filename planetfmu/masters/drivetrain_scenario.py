@@ -76,8 +76,8 @@ class DrivetrainScenario:
     """A drivetrain run: from rest to speed, then a step of the load.
 
     The motor's speed command ramps linearly from 0 to ``target_speed`` over
-    ``ramp_time`` and stays there; at ``load_step_time`` the load's external
-    torque steps from 0 to ``load_step`` times the gear set's nominal load
+    ``ramp_time`` and stays there; at ``load_step_time`` the load's resisting
+    torque steps up by ``load_step`` times the gear set's nominal load
     (the carrier torque of ``[operation] input_torque``, 507.7 N*m for
     Table 1).  Both are sampled at the communication points m*``step`` and
     held over the step.
@@ -98,8 +98,9 @@ class DrivetrainScenario:
         When the load's external torque steps (s), >= 0; past ``duration``: never.
     load_step : float
         Its size, a fraction of the nominal load torque (-), finite.
-    steady_window : float
-        The last stretch of the run the summary averages (s), > 0 and <= duration.
+    steady_window : float or None
+        The last stretch of the run the summary averages (s), > 0 and <=
+        duration; None: the last second, or the whole run if it is shorter.
     antialias : bool
         Anti-aliased acquisition of the vibration (the gearbox FMU's parameter).
     coupling : str
@@ -113,7 +114,7 @@ class DrivetrainScenario:
     ramp_time: float = 2.0
     load_step_time: float = 4.0
     load_step: float = 0.2
-    steady_window: float = 1.0
+    steady_window: float | None = None
     antialias: bool = True
     coupling: str = "paper"
 
@@ -139,7 +140,9 @@ class DrivetrainScenario:
         number("ramp_time", self.ramp_time, "a finite number > 0 (s)", lambda v: v > 0)
         number("load_step_time", self.load_step_time, "a finite number >= 0 (s)", lambda v: v >= 0)
         number("load_step", self.load_step, "a finite number (a fraction of the nominal load)", lambda v: True)
-        if number("steady_window", self.steady_window, "a finite number > 0 (s)", lambda v: v > 0):
+        if self.steady_window is not None and number(
+            "steady_window", self.steady_window, "a finite number > 0 (s)", lambda v: v > 0
+        ):
             if duration_ok and self.steady_window > self.duration:
                 problems.append(f"steady_window must be <= duration ({self.duration!r} s), got {self.steady_window!r} s")
         if self.frame_size == 1 and self.antialias is True:
@@ -160,6 +163,11 @@ class DrivetrainScenario:
         if unknown:
             raise InputError(f"unknown drivetrain scenario option(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
         return cls(**{name: value for name, value in options.items() if value is not None})
+
+    @property
+    def window(self) -> float:
+        """The steady window the summary averages (s): ``steady_window``, by default min(1 s, duration)."""
+        return min(1.0, self.duration) if self.steady_window is None else float(self.steady_window)
 
     @property
     def steps(self) -> int:
@@ -187,9 +195,13 @@ class DrivetrainScenario:
         """The motor's speed command over step m (rad/s)."""
         return self.sun_speed(gearset) * min(self.time(m) / self.ramp_time, 1.0)
 
-    def external_torque(self, gearset: GearSet, m: int) -> float:
-        """The load's external torque over step m (N*m)."""
+    def load_step_torque(self, gearset: GearSet, m: int) -> float:
+        """The resisting torque the load step adds over step m (N*m): ``load_step`` times the nominal load, or 0."""
         return self.load_step * self.nominal_load(gearset) if self.time(m) >= self.load_step_time else 0.0
+
+    def external_torque(self, gearset: GearSet, m: int) -> float:
+        """The Load FMU's ``external_torque`` over step m (N*m): a driving torque, so the step's negative."""
+        return -self.load_step_torque(gearset, m)
 
     def master_inputs(self, gearset: GearSet, m: int) -> list[float]:
         """The values of :data:`MASTER_INPUTS` over step m."""
