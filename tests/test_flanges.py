@@ -9,6 +9,7 @@ energy balance of a speed ramp.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -133,7 +134,45 @@ def test_flange_map_reads_the_mesh_force_channels():
     values = np.zeros(2 + 3 * 4)
     values[2:6] = 1000.0  # sun mesh forces, N
     values[6:10] = 1000.0  # ring mesh forces, N
-    sun, ring = flanges.torques(values, 10.0)
+    sums = flanges.sums(values)
+    assert sums.tolist() == [4000.0, 4000.0]
+    sun, ring = flanges.torques(sums, 10.0)
     g = GS.geometry
     assert sun == pytest.approx(4000 * g.base_radius(g.sun_pitch_radius) + 10.0 * rigid_inertia(GS).total)
     assert ring == pytest.approx(4000 * g.base_radius(g.ring_pitch_radius))
+
+
+def _cases():
+    from planetfmu.config import Errors, ToothFault
+
+    run_out = dataclasses.replace(GS, errors=Errors(carrier_eccentricity=2e-6, sun_eccentricity=1e-6))
+    cracked = dataclasses.replace(GS, faults=(ToothFault("sun", 1, "crack", 0.3),))
+    return {
+        "healthy": (GS, [W_SUN] * 6),
+        "speed changing every step": (GS, list(np.linspace(W_SUN, 0.97 * W_SUN, 6))),
+        "run-outs at rest (exciters with lam = 0)": (run_out, [0.0] * 6),
+        "run-outs turning": (run_out, [W_SUN] * 6),
+        "cracked sun tooth": (cracked, [W_SUN] * 6),
+    }
+
+
+@pytest.mark.parametrize("case", list(_cases()))
+@pytest.mark.parametrize("h", [2e-5, 1e-3])
+def test_force_sums_are_the_means_of_the_mesh_force_channels(case, h):
+    # The flanges' fast paths integrate only the two force sums; the engine's
+    # general interval means (an independent code path, docs/time.md) of
+    # every channel give the same, and the outputs stay step()'s bit for bit.
+    from planetfmu.dynamics.engine import Engine
+
+    gearset, speeds = _cases()[case]
+    fast, plain, means, frames = (Engine(gearset, input_speed=speeds[0]) for _ in range(4))
+    flanges = FlangeMap(gearset)
+    times = np.arange(1, 6) * (h / 5)
+    for w in speeds:
+        values, sums = fast.step_with_sums(h, w, 150.0)
+        assert np.array_equal(values, plain.step(h, w, 150.0))
+        expected = flanges.sums(means.step_means(h, w, 150.0, 1)[0])
+        np.testing.assert_allclose(sums, expected, rtol=1e-10)
+        samples, frame_sums = frames.advance(h, w, 150.0, sample_times=times, force_sums=True)
+        np.testing.assert_allclose(frame_sums, expected, rtol=1e-10)
+        assert samples.values.shape == (5, values.size)

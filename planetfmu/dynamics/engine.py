@@ -549,7 +549,7 @@ class Engine:
         *,
         sample_times=None,
         mean_edges=None,
-        step_mean: bool = False,
+        force_sums: bool = False,
     ):
         """Advance by ``duration`` (s) with the inputs held, and sample the outputs.
 
@@ -567,15 +567,17 @@ class Engine:
         mean_edges : array_like, optional
             Alternatively, increasing interval edges in [0, duration] (s):
             returns the exact mean of each output over each interval.
-        step_mean : bool
-            Also return the exact mean of each output over the whole call
-            (with ``sample_times`` or alone; not with ``mean_edges``).
+        force_sums : bool
+            Also return the exact means over the whole call of the summed
+            sun-mesh forces and the summed ring-mesh forces (N; with
+            ``sample_times`` or alone, not with ``mean_edges``), what the
+            flange torques need (:mod:`.flanges`).
 
         Returns
         -------
         Samples or None
             None when neither ``sample_times`` nor ``mean_edges`` is given.
-            With ``step_mean``: a pair (that, ndarray (channels,) of the means).
+            With ``force_sums``: a pair (that, ndarray (2,) of the two means).
 
         Raises
         ------
@@ -587,17 +589,17 @@ class Engine:
         # Every argument is checked before anything changes (the new speed may itself be refused).
         speed, torque, sample_times, mean_edges = check_advance(
             duration, self.input_speed if input_speed is None else input_speed,
-            self.input_torque if input_torque is None else input_torque, sample_times, mean_edges, step_mean,
+            self.input_torque if input_torque is None else input_torque, sample_times, mean_edges, force_sums,
         )
         self._check_separation((speed,), torque)
         self._prepare_hold(speed, duration)
         self._hold_inputs(speed, torque)
         if len(self._tracks) == 1 and self._block_left == math.inf:
-            return self._tracks[0].advance(duration, sample_times=sample_times, mean_edges=mean_edges, step_mean=step_mean)
+            return self._tracks[0].advance(duration, sample_times=sample_times, mean_edges=mean_edges, force_sums=force_sums)
         if mean_edges is not None:
             return self._advance_means(duration, mean_edges)
-        if step_mean:
-            return self._sample_with_mean(duration, sample_times)
+        if force_sums:
+            return self._sample_with_sums(duration, sample_times)
         parts = []
         for start, length in self._walk(duration):
             if len(self._tracks) == 1 and self._block_left == math.inf:
@@ -617,14 +619,14 @@ class Engine:
             return None
         return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
 
-    def _sample_with_mean(self, duration: float, sample_times) -> tuple:
-        """:meth:`advance` with ``step_mean`` across block ends: (Samples or None, the call's mean outputs)."""
-        parts, total = [], np.zeros(self.output_count)
+    def _sample_with_sums(self, duration: float, sample_times) -> tuple:
+        """:meth:`advance` with ``force_sums`` across block ends: (Samples or None, the call's mean force sums)."""
+        parts, total = [], np.zeros(2)
         for start, length in self._walk(duration):
             if len(self._tracks) == 1 and self._block_left == math.inf:
                 length = duration - start  # gone exact: the rest in one call
             inside = None if sample_times is None else _inside(sample_times, start, length)
-            results = [track.advance(length, sample_times=inside, step_mean=True) for track in self._tracks]
+            results = [track.advance(length, sample_times=inside, force_sums=True) for track in self._tracks]
             if inside is not None:
                 first = results[0][0]
                 parts.append(Samples(first.times, first.carrier_angle, self._blend([r[0].values for r in results])))
@@ -632,7 +634,7 @@ class Engine:
             self._after_piece(length)
             if start + length >= duration:
                 break
-        mean = total / duration if duration > 0 else self.outputs()
+        mean = total / duration if duration > 0 else self._tracks[0].advance(0.0, force_sums=True)[1]
         if not parts:
             return None, mean
         return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values"))), mean
@@ -846,6 +848,45 @@ class Engine:
             values = self._blend([track.step(length, track._speed, track._torque) for track in self._tracks])
             self._after_piece(length)
         return values
+
+    def step_with_sums(self, duration: float, input_speed: float, input_torque: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step`, and the exact means over the step of the summed sun-mesh and ring-mesh forces (N).
+
+        Returns
+        -------
+        (ndarray, ndarray)
+            The outputs at the end of the step, as :meth:`step` returns them,
+            and the two means (2,).
+
+        Raises
+        ------
+        InputError
+            As :meth:`step`; nothing changes then.
+        """
+        require_finite("duration", duration)
+        if duration < 0:
+            raise InputError(f"duration must be >= 0 s, got {duration!r}")
+        if input_speed != self.input_speed or input_torque != self.input_torque:
+            _check_inputs(input_speed, input_torque)  # before _prepare_hold builds anything
+            self._check_separation((float(input_speed),), float(input_torque))
+        self._prepare_hold(input_speed, duration)
+        self._hold_inputs(input_speed, input_torque)
+        if duration == 0:
+            results = [track.step_with_sums(0.0, track._speed, track._torque) for track in self._tracks]
+            return self._blend([r[0] for r in results]), self._blend([r[1] for r in results])
+        total = np.zeros(2)
+        for start, length in self._walk(duration):
+            if len(self._tracks) == 1 and self._block_left == math.inf:
+                values, sums = self._tracks[0].step_with_sums(duration - start, self.input_speed, self.input_torque)
+                if start == 0:
+                    return values, sums  # the usual case: one exact track for the whole step
+                total += sums * (duration - start)
+                break
+            results = [track.step_with_sums(length, track._speed, track._torque) for track in self._tracks]
+            values = self._blend([r[0] for r in results])
+            total += self._blend([r[1] for r in results]) * length
+            self._after_piece(length)
+        return values, total / duration
 
     def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
         """Advance by ``duration`` (s); return the exact output means over its ``intervals`` equal parts.

@@ -127,7 +127,7 @@ def sun_side_torque(gearset: GearSet, input_torque: float, load_torque: float) -
 
 
 class FlangeMap:
-    """Sun and ring torques from the engine's step means of the mesh forces.
+    """Sun and ring torques from the engine's step means of the summed mesh forces.
 
     sun_torque = r_bs * mean(sum_n F_sun,n) + J_eq * dw_s/dt: the torque at
     the sun's teeth and the rigid train's inertial reaction, which the
@@ -147,16 +147,22 @@ class FlangeMap:
         self.ring_base_radius = g.base_radius(g.ring_pitch_radius)  # m
         self.equivalent_inertia = rigid_inertia(gearset).total  # kg*m^2
 
-    def torques(self, step_means: np.ndarray, sun_acceleration: float) -> tuple[float, float]:
+    def torques(self, force_sums, sun_acceleration: float) -> tuple[float, float]:
         """(sun_torque, ring_torque) in N*m.
 
         Parameters
         ----------
-        step_means : ndarray (channels,)
-            The engine's outputs averaged over the step (N for the mesh forces).
+        force_sums : array_like (2,)
+            Means over the step of the summed sun-mesh forces and of the
+            summed ring-mesh forces (N), as the engine gives them
+            (``force_sums``), or :meth:`sums` of its output means.
         sun_acceleration : float
             Mean angular acceleration of the sun over the step (rad/s^2).
         """
-        sun = self.sun_base_radius * float(step_means[self._sun].sum()) + self.equivalent_inertia * sun_acceleration
-        ring = self.ring_base_radius * float(step_means[self._ring].sum())
+        sun = self.sun_base_radius * float(force_sums[0]) + self.equivalent_inertia * sun_acceleration
+        ring = self.ring_base_radius * float(force_sums[1])
         return sun, ring
+
+    def sums(self, values: np.ndarray) -> np.ndarray:
+        """The summed sun-mesh and ring-mesh forces (N) of engine output rows ``values`` (..., channels): (..., 2)."""
+        return np.stack([values[..., self._sun].sum(axis=-1), values[..., self._ring].sum(axis=-1)], axis=-1)

@@ -465,6 +465,27 @@ class SpeedDynamics:
         self.pad_lam, self.pad_index, self.pad_weight = pad_lam[state], pad_index[state], pad_weight[state]
         self.pad_out = BySegment(pad_out, state)
 
+    def force_sum_rows(self) -> tuple[BySegment, np.ndarray]:
+        """Output maps of the summed sun-mesh forces and the summed ring-mesh forces (N), built once.
+
+        Returns
+        -------
+        (BySegment, ndarray)
+            Per segment the (2, modal) rows of the two sums, and (S, 2) their
+            static parts per unit torque: the flanges' torques need only these
+            (:mod:`.flanges`).
+        """
+        cached = self.__dict__.get("_force_sum_rows")
+        if cached is None:
+            n = (self.out_eq.shape[1] - 2) // 3
+            sun, ring = slice(2, 2 + n), slice(2 + n, 2 + 2 * n)
+            data = self.out_modal.data
+            rows = np.stack([data[:, sun].sum(axis=1), data[:, ring].sum(axis=1)], axis=1)
+            static = np.stack([self.out_eq[:, sun].sum(axis=1), self.out_eq[:, ring].sum(axis=1)], axis=1)
+            cached = (BySegment(rows, self.out_modal.index), static)
+            self._force_sum_rows = cached
+        return cached
+
     def retimed(self, mesh_frequency: float) -> "SpeedDynamics":
         """These modal data with the mesh turning at ``mesh_frequency`` (Hz) instead.
 

@@ -26,7 +26,7 @@ import numpy as np
 from ..config.checks import require_finite, require_input_speed, require_positive
 from ..errors import InputError
 from .grid_outputs import grid_means, grid_points, integrate_growth, uniform_grid
-from .modal import SpeedDynamics
+from .modal import BySegment, SpeedDynamics
 from .chirp import ChirpSegments
 from .phase_profile import PhaseProfile
 
@@ -447,29 +447,27 @@ class ModalTrack:
         *,
         sample_times=None,
         mean_edges=None,
-        step_mean: bool = False,
+        force_sums: bool = False,
     ):
         """:meth:`Engine.advance <planetfmu.dynamics.engine.Engine.advance>` on this track's modal data.
 
-        With ``step_mean``, returns (Samples or None, the outputs' mean over the whole call).
+        With ``force_sums``, returns (Samples or None, the mean force sums over the whole call).
         """
         speed, torque, sample_times, mean_edges = check_advance(
             duration, self._speed if input_speed is None else input_speed,
-            self._torque if input_torque is None else input_torque, sample_times, mean_edges, step_mean,
+            self._torque if input_torque is None else input_torque, sample_times, mean_edges, force_sums,
         )
         self._change_inputs(speed, torque)
         cycles = self._dyn.mesh_frequency * duration
         if cycles > _MAX_CYCLES_PER_CALL:
             pieces = math.ceil(cycles / _MAX_CYCLES_PER_CALL)
-            if step_mean:
-                return self._sample_in_pieces_with_mean(duration, pieces, sample_times)
+            if force_sums:
+                return self._sample_in_pieces_with_sums(duration, pieces, sample_times)
             return self._advance_in_pieces(duration, pieces, sample_times, mean_edges)
-        if step_mean and duration == 0:
-            mean = self.outputs()
         event_times, event_segs, event_cycles, event_states = self._events(duration)
         result = None
-        if step_mean and duration > 0:
-            mean = self._mean_values(np.array([0.0, duration]), event_times, event_segs, event_states, duration)[0]
+        if force_sums:
+            sums = self._force_sums(event_times, event_segs, event_states, duration)
         if sample_times is not None:
             t = sample_times
             values = self._point_values(t, event_times, event_segs, event_states, duration)
@@ -484,10 +482,26 @@ class ModalTrack:
         self._z = np.exp(self._dyn.lam[k] * (duration - event_times[-1])) * event_states[-1]
         self._segment, self._cycle = k, int(event_cycles[-1])
         self._advance_clock(self._dyn.mesh_frequency, duration)
-        return (result, mean) if step_mean else result
+        return (result, sums) if force_sums else result
 
-    def _sample_in_pieces_with_mean(self, duration: float, pieces: int, sample_times):
-        """``advance(step_mean=True)`` of a long call in pieces: the pieces' means weighted by their lengths."""
+    def _force_sums(self, event_times, event_segs, event_states, duration: float) -> np.ndarray:
+        """Means over [0, duration] of the summed sun-mesh and ring-mesh forces (N), from the call's events.
+
+        Each piece between events is integrated exactly in its segment's
+        modes; a call of zero duration gives the values at its instant.
+        """
+        rows, static = self._dyn.force_sum_rows()
+        if duration == 0:
+            k = int(event_segs[0])
+            return (rows[k] @ event_states[0]).real + static[k] * self._torque
+        widths = np.diff(np.append(event_times, duration))[:, None]
+        lam = self._dyn.lam[event_segs]
+        grown = integrate_growth(np.expm1(lam * widths), lam, widths) * event_states
+        total = np.einsum("eim,em->i", rows.data[rows.index[event_segs]], grown).real
+        return (total + widths[:, 0] @ static[event_segs] * self._torque) / duration
+
+    def _sample_in_pieces_with_sums(self, duration: float, pieces: int, sample_times):
+        """``advance(force_sums=True)`` of a long call in pieces: the pieces' sums weighted by their lengths."""
         cuts = np.arange(pieces + 1) * (duration / pieces)
         cuts[-1] = duration
         parts, total = [], 0.0
@@ -496,8 +510,8 @@ class ModalTrack:
             if sample_times is not None:
                 chosen = sample_times[(sample_times >= a) & ((sample_times <= b) if b == duration else (sample_times < b))]
                 inside = np.minimum(chosen - a, b - a) if chosen.size else None
-            part, mean = self.advance(b - a, sample_times=inside, step_mean=True)
-            total = total + mean * (b - a)
+            part, sums = self.advance(b - a, sample_times=inside, force_sums=True)
+            total = total + sums * (b - a)
             if part is not None:
                 parts.append(part)
         samples = None
@@ -716,6 +730,65 @@ class ModalTrack:
         self._advance_clock(f, duration)
         return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque
 
+    def step_with_sums(self, duration: float, input_speed: float, input_torque: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step`, and the means over the step of the summed sun-mesh and ring-mesh forces (N).
+
+        The same end state and outputs as :meth:`step` (the same products in
+        the same order).  Within a segment every mode evolves as exp(lam*t),
+        so its integral over a piece is (z_end - z_start)/lam, from the states
+        the step computes anyway; a mode with lam = 0 (an exciter at rest)
+        integrates to width*z.
+        """
+        _check_finite("duration", duration)
+        if duration < 0:
+            raise InputError(f"duration must be >= 0 s, got {duration!r}")
+        self._hold_inputs(input_speed, input_torque)
+        dyn, torque = self._dyn, self._torque
+        rows, static = dyn.force_sum_rows()
+        scaled, resting = _sum_rows_over_lam(dyn)
+        f = dyn.mesh_frequency
+        k, c, z = self._segment, self._cycle, self._z
+        if duration == 0:
+            return self.outputs(), (rows[k] @ z).real + static[k] * torque
+
+        def piece(k, z, z_end, width):
+            if resting[k]:
+                lam = dyn.lam[k]
+                integral = np.where(lam == 0, width * z, (z_end - z) / np.where(lam == 0, 1.0, lam))
+                return (rows[k] @ integral).real + static[k] * (torque * width)
+            return (scaled[k] @ (z_end - z)).real + static[k] * (torque * width)
+
+        if f == 0:
+            z_end = np.exp(dyn.lam[k] * duration) * z
+            total, z = piece(k, z, z_end, duration), z_end
+        else:
+            S = self.schedule.segments
+            phase0 = self.phase
+            end_phase = phase0 + f * duration
+            k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
+            start_next = self._segment_start(c_next, k_next)
+            if start_next > end_phase:
+                grow = dyn.step_growth.get((k, duration))
+                z_end = (np.exp(dyn.lam[k] * duration) if grow is None else grow) * z
+                total, z = piece(k, z, z_end, duration), z_end
+            else:
+                elapsed = (phase0 - self._segment_start(c, k)) / f
+                total = 0.0
+                while start_next <= end_phase:
+                    width = dyn.durations[k] - elapsed
+                    z_end = np.exp(dyn.lam[k] * width) * z  # as _cross does
+                    total = total + piece(k, z, z_end, width)
+                    z = dyn.trans[k] @ z_end + dyn.trans_offset[k] * torque
+                    k, c, elapsed, last = k_next, c_next, 0.0, start_next
+                    k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
+                    start_next = self._segment_start(c_next, k_next)
+                width = duration - (last - phase0) / f
+                z_end = np.exp(dyn.lam[k] * width) * z
+                total, z = total + piece(k, z, z_end, width), z_end
+        self._segment, self._cycle, self._z = k, c, z
+        self._advance_clock(f, duration)
+        return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque, total / duration
+
     def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
         """:meth:`Engine.step_means <planetfmu.dynamics.engine.Engine.step_means>` on this track's modal data."""
         if isinstance(intervals, bool) or not isinstance(intervals, (int, np.integer)) or intervals < 1:
@@ -778,6 +851,20 @@ class ModalTrack:
         return (self._dyn.out_modal[k] @ self._z).real + self._dyn.out_eq[k] * self._torque
 
 
+def _sum_rows_over_lam(dyn: SpeedDynamics) -> tuple[np.ndarray, np.ndarray]:
+    """The force-sum rows divided by lam per segment ((2, modal) each; 0 where lam = 0), and which segments
+    have a mode with lam = 0 (S,), built once: the integral of a piece is then one product with z_end - z."""
+    cached = dyn.__dict__.get("_sum_rows_over_lam")
+    if cached is None:
+        rows, _ = dyn.force_sum_rows()
+        lam = np.asarray(dyn.state_lam)  # per stiffness state, as the rows are kept
+        zero = lam == 0
+        inverse = np.where(zero, 0.0, 1.0 / np.where(zero, 1.0, lam))
+        cached = (BySegment(rows.data * inverse[:, None, :], rows.index), zero.any(axis=1)[rows.index])
+        dyn._sum_rows_over_lam = cached
+    return cached
+
+
 def _cross(dyn: SpeedDynamics, k: int, z: np.ndarray, elapsed: float, torque: float) -> np.ndarray:
     """Carry modal state ``z``, ``elapsed`` s into segment ``k``, to the start of the next segment."""
     z = np.exp(dyn.lam[k] * (dyn.durations[k] - elapsed)) * z
@@ -804,7 +891,7 @@ def _check_inputs(speed, torque) -> None:
     require_finite("input_torque", torque)
 
 
-def check_advance(duration, speed, torque, sample_times, mean_edges, step_mean: bool = False):
+def check_advance(duration, speed, torque, sample_times, mean_edges, force_sums: bool = False):
     """The arguments of an ``advance`` call, checked: (speed, torque, sample_times, mean_edges).
 
     Raises
@@ -818,8 +905,8 @@ def check_advance(duration, speed, torque, sample_times, mean_edges, step_mean: 
         raise InputError(f"duration must be >= 0 s, got {duration!r}")
     _check_inputs(speed, torque)
     sample_times, mean_edges = check_sampling(sample_times, mean_edges, duration)
-    if step_mean and mean_edges is not None:
-        raise InputError("give mean_edges or step_mean, not both")
+    if force_sums and mean_edges is not None:
+        raise InputError("give mean_edges or force_sums, not both")
     return float(speed), float(torque), sample_times, mean_edges
 
 

@@ -286,7 +286,8 @@ class GearboxStream:
         engine = self.engine
         values = engine.outputs()
         return StreamOutputs(
-            engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed), values, self._flanges.torques(values, 0.0)
+            engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed), values,
+            self._flanges.torques(self._flanges.sums(values), 0.0),
         )
 
     def step_frame(self, step_size: float, input_speed: float, input_torque: float, *, at: float | None = None) -> StreamFrame:
@@ -332,9 +333,9 @@ class GearboxStream:
         elif not self.antialias:
             engine = self.engine
             previous = engine.input_speed
-            means = engine.step_means(step_size, input_speed, input_torque, 1)[0]
-            torques = self._torques(means, (previous, engine.input_speed), step_size)
-            out = StreamOutputs(engine.carrier_angle, self._carrier_speed(engine.input_speed), engine.outputs(), torques)
+            values, sums = engine.step_with_sums(step_size, input_speed, input_torque)
+            torques = self._torques(sums, (previous, engine.input_speed), step_size)
+            out = StreamOutputs(engine.carrier_angle, self._carrier_speed(engine.input_speed), values, torques)
         elif self._step_size is None:
             out = self._begin_acquisition(step_size, input_speed, input_torque)
         elif abs(step_size - self._step_size) > 1e-9 * self._step_size:
@@ -357,10 +358,10 @@ class GearboxStream:
             times[-1] = step_size
             engine = self.engine
             previous = engine.input_speed
-            samples, means = engine.advance(step_size, input_speed, input_torque, sample_times=times, step_mean=True)
+            samples, sums = engine.advance(step_size, input_speed, input_torque, sample_times=times, force_sums=True)
             return StreamFrame(
                 samples.values, samples.carrier_angle, engine.carrier_angle, self._carrier_speed(engine.input_speed),
-                self._torques(means, (previous, engine.input_speed), step_size),
+                self._torques(sums, (previous, engine.input_speed), step_size),
             )
         if self._step_size is None:
             return self._begin_frames(step_size, input_speed, input_torque)
@@ -423,7 +424,7 @@ class GearboxStream:
         edges = np.arange(intervals * K + 1) * (step_size / (intervals * K))
         edges[-1] = step_size
         means = engine.advance(step_size, input_speed, input_torque, mean_edges=edges).values
-        torques = self._torques(np.diff(edges) @ means / step_size, (previous, engine.input_speed), step_size)
+        torques = self._torques(self._flanges.sums(np.diff(edges) @ means / step_size), (previous, engine.input_speed), step_size)
         speed = self._carrier_speed(engine.input_speed)
         new = np.empty(K)
         new[:-1] = start_angle + speed * (np.arange(1, K) * (step_size / K))
@@ -469,11 +470,11 @@ class GearboxStream:
             return None
         # The filter's centre is D steps back: report that instant's angle and speed; the torques are this step's.
         angle, speed = history[0]
-        return StreamOutputs(angle, speed, values[0], self._torques(means.mean(axis=0), (previous, engine.input_speed), step_size))
+        return StreamOutputs(angle, speed, values[0], self._torques(self._flanges.sums(means.mean(axis=0)), (previous, engine.input_speed), step_size))
 
-    def _torques(self, step_means: np.ndarray, speeds: tuple[float, float], step_size: float) -> tuple[float, float]:
-        """(sun_torque, ring_torque) of a step (N*m) from its output means and the sun speeds before and in it (rad/s)."""
-        return self._flanges.torques(step_means, (speeds[1] - speeds[0]) / step_size)
+    def _torques(self, force_sums, speeds: tuple[float, float], step_size: float) -> tuple[float, float]:
+        """(sun_torque, ring_torque) of a step (N*m) from its mean force sums (N) and the sun speeds before and in it (rad/s)."""
+        return self._flanges.torques(force_sums, (speeds[1] - speeds[0]) / step_size)
 
 
 def _check_frame_size(frame_size) -> int:
