@@ -29,6 +29,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/speed_change.py
 	$(BIN)/python benchmarks/excitations.py
 	$(BIN)/python benchmarks/sweep.py
+	$(BIN)/python benchmarks/drivetrain.py
 
 clean:
 	rm -rf results build .pytest_cache

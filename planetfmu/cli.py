@@ -423,8 +423,11 @@ def _drivetrain(args) -> int:
         duration=args.duration, step=args.step, frame_size=args.frame_size, ramp_time=args.ramp_time,
         target_speed=target, load_step_time=args.load_step_time, load_step=args.load_step,
     )
-    data = run(gearset, scenario, args.out, master=args.master, fmu_dir=args.fmu_dir, progress=args.progress,
-               figures=not args.no_figures)
+    data = run(gearset, scenario, args.out, master=args.master, fmu_dir=args.fmu_dir, progress=args.progress)
+    if not args.no_figures:
+        from .reports.drivetrain_figures import draw_drivetrain
+
+        draw_drivetrain(gearset, scenario, args.out)
     steady = data.get("steady") or {}
     print(json.dumps({key: data[key] for key in ("master", "completed", "simulated_time_s", "wall_time_s",
                                                   "real_time_factor")} | {"power_ratio": steady.get("power_ratio")}))

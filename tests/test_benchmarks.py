@@ -61,3 +61,9 @@ def test_soak_benchmark_runs_its_scenarios(scenario):
     assert masters and sum(master["runs"] for master in masters) >= 2
     for master in masters:
         assert master["wrong"] == 0 and master["leaked_temporary_files"] == 0 and master["hangs"] == 0
+
+
+def test_drivetrain_benchmark_runs():
+    figures = run_benchmark("drivetrain.py", "--duration", "0.05", "--no-libcosim")
+    assert figures["fmpy_realtime_factor"] > 0
+    assert 0 < figures["do_step_share_gearbox"] < 1

@@ -52,7 +52,7 @@ def libcosim_run(fmu_dir, fmpy_run, tmp_path_factory):
     if not libcosim_available():
         pytest.skip("libcosimpy is not installed")
     out = tmp_path_factory.mktemp("drivetrain_libcosim")
-    return out, run(GS, SCENARIO, out, master="libcosim", fmu_dir=fmu_dir, figures=False)
+    return out, run(GS, SCENARIO, out, master="libcosim", fmu_dir=fmu_dir)
 
 
 def test_power_in_equals_power_out_in_steady_state(fmpy_run):
@@ -172,3 +172,13 @@ def test_cli_runs_the_drivetrain(fmu_dir, tmp_path):
     assert status == 0
     assert read_table(tmp_path / "drivetrain.csv")["time"].size == 51
     assert main(["drivetrain", "--duration", "0.0505", "--out", str(tmp_path)]) == 2  # not a whole number of steps
+
+
+def test_the_figures_are_drawn_from_the_files(fmpy_run):
+    from planetfmu.reports.drivetrain_figures import draw_drivetrain
+
+    out, _ = fmpy_run
+    paths = draw_drivetrain(GS, SCENARIO, out)
+    assert [p.name for p in paths] == ["drivetrain.png", "vibration.png"]
+    for path in paths:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 20_000

@@ -6,8 +6,8 @@ instance's start values; :func:`write_system` writes the drivetrain's OSP
 system structure and SSP package beside the FMUs
 (:mod:`planetfmu.fmi.drivetrain_files`); :func:`run` runs the scenario under
 fmpy (:mod:`.drivetrain_fmpy`) or libcosim (:mod:`.drivetrain_libcosim`)
-into ``DIR``: drivetrain.csv, vibration.csv, summary.json
-(:mod:`.drivetrain_record`) and the figures.
+into ``DIR``: drivetrain.csv, vibration.csv and summary.json
+(:mod:`.drivetrain_record`).
 """
 
 from __future__ import annotations
@@ -121,8 +121,11 @@ def write_system(gearset: GearSet, scenario: DrivetrainScenario, setup: Drivetra
 
 
 def run(gearset: GearSet, scenario: DrivetrainScenario, out_dir, *, master: str = "fmpy", fmu_dir=DEFAULT_FMU_DIR,
-        progress: bool = False, figures: bool = True) -> dict:
-    """Run the drivetrain scenario under ``master`` and write its files (and figures) into ``out_dir``.
+        progress: bool = False) -> dict:
+    """Run the drivetrain scenario under ``master`` and write its files into ``out_dir``.
+
+    The figures come from :func:`planetfmu.reports.drivetrain_figures.draw_drivetrain`
+    (the CLI draws them).
 
     Returns
     -------
@@ -151,8 +154,4 @@ def run(gearset: GearSet, scenario: DrivetrainScenario, out_dir, *, master: str 
 
         data = run_master(gearset, scenario, osp_structure(gearset, scenario, setup, absolute=True), out_dir,
                           progress=progress)
-    if figures:
-        from ..reports.drivetrain_figures import draw_drivetrain
-
-        draw_drivetrain(gearset, scenario, out_dir)
     return data

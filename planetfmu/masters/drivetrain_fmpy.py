@@ -70,6 +70,7 @@ def run(gearset: GearSet, scenario: DrivetrainScenario, fmus: dict[str, Path], p
     error = None
     instances = {}
     bar = None
+    rows, vibration = [], []
     try:
         instances = _instances(fmus)
         for name in INSTANCES:
@@ -79,7 +80,6 @@ def run(gearset: GearSet, scenario: DrivetrainScenario, fmus: dict[str, Path], p
         in_ports = {n: RealPort(i.fmu, i.refs(wiring.inputs[n])) for n, i in instances.items()}
         values = np.empty(wiring.size + len(MASTER_INPUTS))
         previous_frame = None
-        rows, vibration = [], []
         bar = sample_progress(scenario.steps, "drivetrain (fmpy)", progress)
         for m in range(scenario.steps + 1):
             for name in INSTANCES:
