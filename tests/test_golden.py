@@ -22,7 +22,9 @@ GOLDEN = np.load(Path(__file__).parent / "golden" / "records.npz")
 def test_results_match_the_golden_record(name):
     stored = {key.split("/", 1)[1]: GOLDEN[key] for key in GOLDEN.files if key.startswith(name + "/")}
     current = run_case(name)
-    assert set(current) == set(stored)
+    # Columns added since the records were written (each new, none moved): the fixed-frame ring acceleration.
+    added = {"ring_acc_fixed_x", "ring_acc_fixed_y"} if "signal" in stored else set()
+    assert set(current) == set(stored) | added
     for column, reference in stored.items():
         value = current[column]
         assert value.shape == reference.shape, column

@@ -14,7 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ChannelLayout", "output_names"]
+__all__ = ["ChannelLayout", "output_names", "output_product", "RING_MOTION", "FIXED_FRAME"]
+
+# Internal channels an engine built with ``ring_motion=True`` appends behind the
+# public ones: the ring's translation x_r, y_r (m) and its rates (m/s), in the
+# carrier frame.  Only the fixed-frame acceleration needs them (.housing).
+RING_MOTION = ("ring_x", "ring_y", "ring_vx", "ring_vy")
+# The ring's acceleration in the fixed frame (m/s^2), x and y along the housing's
+# axes: derived from the channels above (.housing), not an engine channel.
+FIXED_FRAME = ("ring_acc_fixed_x", "ring_acc_fixed_y")
 
 
 @dataclass(frozen=True)
@@ -55,6 +63,11 @@ class ChannelLayout:
         return slice(2 + 2 * self.planets, 2 + 3 * self.planets)
 
     @property
+    def ring_motion(self) -> slice:
+        """The internal channels :data:`RING_MOTION`, behind the public ones (engines with ``ring_motion``)."""
+        return slice(self.count, self.count + len(RING_MOTION))
+
+    @property
     def names(self) -> list[str]:
         """Channel names in column order (the FMU output names)."""
         n = range(1, self.planets + 1)
@@ -77,3 +90,16 @@ class ChannelLayout:
 def output_names(planets: int) -> list[str]:
     """Names of the engine's output channels for ``planets`` planets, in column order."""
     return ChannelLayout(planets).names
+
+
+def output_product(a: np.ndarray, b: np.ndarray, public: int) -> np.ndarray:
+    """``a @ b`` for an output map ``b`` (outputs last), the public channels apart from the internal ones.
+
+    An engine with ``ring_motion`` appends internal channels to the output
+    maps; a product over all columns at once may round the public ones
+    differently (BLAS blocks by width), so they are formed by the product
+    of their own columns, bit for bit those of an engine without them.
+    """
+    if b.shape[-1] == public:
+        return np.matmul(a, b)
+    return np.concatenate([np.matmul(a, b[..., :public]), np.matmul(a, b[..., public:])], axis=-1)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .channels import output_product
 from .grid_outputs import integrate_growth
 
 __all__ = ["ChirpSegments"]
@@ -63,6 +64,7 @@ class ChirpSegments:
         lam, _, _, _, _, trans, trans_offset, out = dyn._structural
         forcing, direct = dyn._exciter_parts  # (U, m, e) V^-1 B W and (U, outputs, e) He W per state
         self.lam, self.out, self.direct = lam, out, direct
+        self.public = dyn.public_outputs  # public channels apart from internal ones (output_product)
         self.duration = profile.duration
         # Pieces: every event, and equal cuts of the segments longer than MAX_PIECE.
         ends = np.append(times[1:], profile.duration)
@@ -120,7 +122,7 @@ class ChirpSegments:
             rows = np.nonzero(piece == p)[0]
             y, zeta = self._evolve(p, t[rows] - self.times[p])
             u = self.states[p]
-            values[rows] = (y @ self.out[u].T + zeta @ self.direct[u].T).real + self.out_eq[p]
+            values[rows] = (output_product(y, self.out[u].T, self.public) + output_product(zeta, self.direct[u].T, self.public)).real + self.out_eq[p]
         return values
 
     def means(self, edges: np.ndarray) -> np.ndarray:
@@ -141,6 +143,6 @@ class ChirpSegments:
             turn = integrate_growth(np.exp(np.multiply.outer(b, mu)) - np.exp(np.multiply.outer(a, mu)), mu, width)
             turn = turn * self.zeta[p]
             y = grow * (self.y[p] - g @ self.zeta[p]) + turn @ g.T
-            integral[rows] = (y @ self.out[u].T + turn @ self.direct[u].T).real + width * self.out_eq[p]
+            integral[rows] = (output_product(y, self.out[u].T, self.public) + output_product(turn, self.direct[u].T, self.public)).real + width * self.out_eq[p]
         first = np.searchsorted(cuts, edges[:-1])
         return np.add.reduceat(integral, first, axis=0) / np.diff(edges)[:, None]

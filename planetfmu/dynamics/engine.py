@@ -71,6 +71,12 @@ class Engine:
         Decompose the model at every distinct speed (slow when the speed
         changes every step) instead of interpolating between nodes while the
         speed changes (default False; :mod:`.speed_interpolation`).
+    ring_motion : bool
+        Append the internal channels :data:`~.channels.RING_MOTION` (the
+        ring's carrier-frame displacement and velocity) behind the public
+        ones in every output row, for the fixed-frame acceleration
+        (:mod:`.housing`); default False.  The public channels are the same
+        either way.
 
     Raises
     ------
@@ -101,6 +107,7 @@ class Engine:
         input_torque: float | None = None,
         mesh_phase: float = 0.0,
         exact_speed: bool = False,
+        ring_motion: bool = False,
     ):
         if start not in START_STATES:
             raise InputError(f"start must be one of {', '.join(START_STATES)}, got {start!r}")
@@ -109,7 +116,8 @@ class Engine:
         self.gearset = gearset
         self.model = StructuralModel.from_gearset(gearset)
         self.schedule = MeshSchedule.from_gearset(gearset)
-        self.reduced = ReducedModel(gearset, self.model)
+        self.reduced = ReducedModel(gearset, self.model, ring_motion=ring_motion)
+        self.ring_motion = self.reduced.ring_motion
         self.state_size = self.reduced.state_size
         self.output_count = self.reduced.output_count
         self.output_names = self.reduced.output_names

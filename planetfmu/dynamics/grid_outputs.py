@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .channels import output_product
+
 __all__ = ["grid_points", "grid_means", "uniform_grid", "integrate_growth", "MAX_TABLE"]
 
 #: Longest table of exp(lambda*n*dt) kept per segment (rows); longer spans take the general path.
@@ -107,7 +109,7 @@ def _batched(dyn, table, event_segs, coefficients, counts) -> np.ndarray:
     event_states = dyn.segment_state[event_segs]
     if event_segs.size <= _FEW_EVENTS:  # a short call: one batched product, no loop over states
         modal = table[event_states, :rows] * coefficients[:, None, :]  # (E, rows, width)
-        values = np.matmul(modal, dyn.pad_out[event_segs]).real
+        values = output_product(modal, dyn.pad_out[event_segs], dyn.public_outputs).real
         return values[np.arange(rows)[None, :] < counts[:, None]]
     values = np.empty((event_segs.size, rows, outputs))
     long_spans = rows >= _LONG_SPAN
@@ -119,11 +121,11 @@ def _batched(dyn, table, event_segs, coefficients, counts) -> np.ndarray:
         kernel = table[u, :rows]
         if long_spans:
             real_kernel = np.concatenate([kernel.real, kernel.imag], axis=1)  # (rows, 2*width)
-            values[events] = np.matmul(real_kernel[None, :, :], stacked[events])
+            values[events] = output_product(real_kernel[None, :, :], stacked[events], dyn.public_outputs)
         else:
             # Modal amplitudes at every grid point of these events, then one product with the output map.
             modal = kernel[None, :, :] * coefficients[events][:, None, :]  # (E_u, rows, width)
-            product = modal.reshape(-1, modal.shape[2]) @ dyn.state_pad_out[u]
+            product = output_product(modal.reshape(-1, modal.shape[2]), dyn.state_pad_out[u], dyn.public_outputs)
             values[events] = product.real.reshape(events.size, rows, outputs)
     keep = np.arange(rows)[None, :] < counts[:, None]
     return values[keep]
@@ -204,8 +206,17 @@ def grid_means(dyn, torque, start, spacing, count, duration, event_times, event_
         states = np.take_along_axis(event_states[e], dyn.pad_index[segs], axis=1) * dyn.pad_weight[segs]
         grow = integrate_growth(np.exp((b - event_times[e])[:, None] * lam) - np.exp((a - event_times[e])[:, None] * lam),
                                 lam, (b - a)[:, None])
-        piece = np.einsum("pw,pwo->po", states * grow, dyn.pad_out[segs]).real
+        piece = _einsum_outputs(states * grow, dyn.pad_out[segs], dyn.public_outputs).real
         piece += (b - a)[:, None] * (dyn.out_eq[segs] * torque)
         interval = np.clip(np.floor(((a + b) / 2 - start) / spacing).astype(np.int64), 0, count - 1)
         np.add.at(integral, interval, piece)
     return integral / spacing
+
+
+def _einsum_outputs(states: np.ndarray, maps: np.ndarray, public: int) -> np.ndarray:
+    """einsum("pw,pwo->po"), the public channels apart from the internal ones (as :func:`.channels.output_product`)."""
+    if maps.shape[-1] == public:
+        return np.einsum("pw,pwo->po", states, maps)
+    return np.concatenate(
+        [np.einsum("pw,pwo->po", states, maps[..., :public]), np.einsum("pw,pwo->po", states, maps[..., public:])], axis=-1
+    )

@@ -26,7 +26,7 @@ import scipy.linalg
 
 from ..config import GearSet
 from ..errors import ConfigError
-from .channels import ChannelLayout
+from .channels import RING_MOTION, ChannelLayout
 from .excitation import MeshExcitation
 from .kinematics import carrier_speed as carrier_speed_of
 from .kinematics import mesh_frequency
@@ -35,6 +35,7 @@ from .model import StructuralModel
 from .stability import Stability, UnstableOperatingPoint, assess
 
 __all__ = ["ReducedModel", "SpeedDynamics", "speed_stability"]
+
 
 _SAME_SUBSPACE = 1e-8  # rad: largest principal angle between two bases of the free motions
 # Samples per segment where SpeedDynamics.separation_torque looks closely (both ends included): 0.5 us
@@ -53,15 +54,22 @@ class ReducedModel:
     model : StructuralModel, optional
         The full model of ``gearset`` (built if not given).
 
+    ring_motion : bool
+        Append the internal channels of :attr:`ChannelLayout.ring_motion`
+        (the ring's carrier-frame displacement and velocity, which the
+        fixed-frame acceleration needs: :mod:`.housing`) behind the public
+        channels; default False, the outputs of before bit for bit.
+
     Raises
     ------
     ConfigError
         If the gear set can move freely in a way the model does not support.
     """
 
-    def __init__(self, gearset: GearSet, model: StructuralModel | None = None):
+    def __init__(self, gearset: GearSet, model: StructuralModel | None = None, *, ring_motion: bool = False):
         self.gearset = gearset
         self.model = model or StructuralModel.from_gearset(gearset)
+        self.ring_motion = bool(ring_motion)
         self._reduce()
 
     @property
@@ -111,9 +119,9 @@ class ReducedModel:
         # Velocities scaled by a typical natural frequency (rad/s) for eigensolves.
         omega = np.sqrt(np.abs(scipy.linalg.eigvalsh(self.reduce_matrix(model.mean_stiffness), self._mass)))
         self._state_scale = np.concatenate([np.ones(basis.shape[1]), np.full(basis.shape[1], 1 / np.median(omega))])
-        self.output_count = 2 + 3 * model.planets
         self.layout = ChannelLayout(model.planets)
-        self.output_names = self.layout.names
+        self.output_count = self.layout.count + (len(RING_MOTION) if self.ring_motion else 0)
+        self.output_names = self.layout.names + (list(RING_MOTION) if self.ring_motion else [])
         # Displacement errors (eccentricities, transmission error): exciter states appended to the
         # modal state (.excitation); the physical state [r, r'] keeps its size.
         self.excitation = MeshExcitation.from_gearset(self.gearset, model)
@@ -147,7 +155,7 @@ class ReducedModel:
         He[2 : 2 + n] = mesh_stiffness[:n, None] * C[:n]
         He[2 + n : 2 + 2 * n] = mesh_stiffness[n:, None] * C[n:]
         ring = StructuralModel.index("ring", 0)
-        He[2 + 2 * n :] = He[2 + n : 2 + 2 * n] / self.model.mass[ring, ring]
+        He[2 + 2 * n : 2 + 3 * n] = He[2 + n : 2 + 2 * n] / self.model.mass[ring, ring]
         return He
 
     def state_matrix(self, mesh_stiffness: np.ndarray, carrier_speed: float, damping: np.ndarray):
@@ -179,8 +187,12 @@ class ReducedModel:
         H[2 + n : 2 + 2 * n, :nr] = self._ring_vectors * mesh_stiffness[n:, None]
         ring = StructuralModel.index("ring", 0)
         ring_mass = self.model.mass[ring, ring]
-        H[2 + 2 * n :] = H[2 + n : 2 + 2 * n] / ring_mass
-        h[2 + 2 * n :] = -self.model.static_mesh_force_per_torque / ring_mass
+        H[2 + 2 * n : 2 + 3 * n] = H[2 + n : 2 + 2 * n] / ring_mass
+        h[2 + 2 * n : 2 + 3 * n] = -self.model.static_mesh_force_per_torque / ring_mass
+        if self.ring_motion:  # the ring's x, y and their rates in the carrier frame (the exciters add none)
+            motion = self.layout.ring_motion
+            H[motion.start : motion.start + 2, :nr] = self._ring_xy
+            H[motion.start + 2 : motion.stop, nr:] = self._ring_xy
         return H, h
 
 
@@ -369,6 +381,8 @@ class SpeedDynamics:
         if not data.stability.stable:
             raise UnstableOperatingPoint(data.stability, reduced.gearset)
         self.stability = data.stability
+        self._planets = reduced.model.planets
+        self.public_outputs = reduced.layout.count  # the channels before the internal ones (output_product)
         self.input_speed = input_speed
         self.carrier_speed = data.carrier_speed
         self.mesh_frequency = data.mesh_frequency
@@ -379,8 +393,13 @@ class SpeedDynamics:
         out_eq = np.empty((U, reduced.output_count))
         for u in range(U):
             H, h = reduced.output_map(schedule.state_stiffness[u], data.state_matrices[u])
-            out_modal[u] = H @ data.V.data[u]
-            out_eq[u] = H @ data.state_xeq[u] + h
+            # The public rows as one product, the internal ones (ring_motion) apart, so that the
+            # public channels are bit for bit those of an engine without them.
+            public = reduced.layout.count
+            out_modal[u, :public] = H[:public] @ data.V.data[u]
+            out_modal[u, public:] = H[public:] @ data.V.data[u]
+            out_eq[u, :public] = H[:public] @ data.state_xeq[u] + h[:public]
+            out_eq[u, public:] = H[public:] @ data.state_xeq[u] + h[public:]
         data.state_matrices = None  # only needed here
         self.segment_state = state
         self._segment_lengths = schedule.segment_lengths
@@ -577,7 +596,7 @@ class SpeedDynamics:
         exc = self._excitation
         if exc is None:
             return 0.0, ""
-        n = (self.out_eq.shape[1] - 2) // 3
+        n = self._planets  # not from out_eq: an engine with ring_motion has more channels
         rows = slice(2, 2 + 2 * n)
         m = self.lam.shape[1] - exc.size
         representatives = exc.block_modes  # the +i*omega mode of each turning block, each constant

@@ -26,6 +26,7 @@ import numpy as np
 from ..config.checks import require_finite, require_input_speed, require_positive
 from ..errors import InputError
 from .grid_outputs import grid_means, grid_points, integrate_growth, uniform_grid
+from .channels import output_product
 from .modal import SpeedDynamics
 from .chirp import ChirpSegments
 from .phase_profile import PhaseProfile
@@ -619,7 +620,7 @@ class ModalTrack:
         for k, rows, ev in self._by_segment(t, event_times, event_segs):
             lam = dyn.half_lam[k]
             z = event_states[ev][:, dyn.half_modes[k]] * np.exp((t[rows] - event_times[ev])[:, None] * lam)
-            out[rows] = (z @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
+            out[rows] = output_product(z, dyn.half_out[k], dyn.public_outputs).real + dyn.out_eq[k] * self._torque
         return out
 
     def _mean_values(self, edges, event_times, event_segs, event_states, duration) -> np.ndarray:
@@ -645,7 +646,7 @@ class ModalTrack:
             last = np.nonzero(np.append(~same, True))[0]
             grow_b[last] = np.exp((a[last] + widths[rows][last])[:, None] * lam)
             z = event_states[ev][:, dyn.half_modes[k]] * integrate_growth(grow_b - grow_a, lam, widths[rows][:, None])
-            integral[rows] = (z @ dyn.half_out[k]).real + widths[rows][:, None] * (dyn.out_eq[k] * self._torque)
+            integral[rows] = output_product(z, dyn.half_out[k], dyn.public_outputs).real + widths[rows][:, None] * (dyn.out_eq[k] * self._torque)
         first = np.searchsorted(cuts, edges[:-1])
         return np.add.reduceat(integral, first, axis=0) / np.diff(edges)[:, None]
 
@@ -712,7 +713,7 @@ class ModalTrack:
             kernels = (starts * growth, np.exp(dyn.lam[k] * duration))
             if len(dyn.mean_kernels) < _STEP_CACHE_SIZE:
                 dyn.mean_kernels[key] = kernels
-        means = ((kernels[0] * z[dyn.half_modes[k]]) @ dyn.half_out[k]).real + dyn.out_eq[k] * self._torque
+        means = output_product(kernels[0] * z[dyn.half_modes[k]], dyn.half_out[k], dyn.public_outputs).real + dyn.out_eq[k] * self._torque
         self._z = kernels[1] * z
         self._advance_clock(f, duration)
         return means
@@ -734,7 +735,7 @@ class ModalTrack:
             modal = integral * (gathered * dyn.pad_weight[segs])[:, None, :]
         else:
             modal = (grow[:, 1:] - grow[:, :-1]) * (gathered * (dyn.pad_weight[segs] / lam))[:, None, :]
-        total = np.matmul(modal, dyn.pad_out[segs]).real.sum(axis=0)
+        total = output_product(modal, dyn.pad_out[segs], dyn.public_outputs).real.sum(axis=0)
         total += np.diff(points, axis=1).T @ (dyn.out_eq[segs] * torque)
         k = int(segs[-1])
         self._z = np.exp(dyn.lam[k] * (duration - times[-1])) * states[-1]

@@ -21,8 +21,9 @@ import numpy as np
 from ..signals.acquisition import AntiAliasFilter, Decimator
 from ..config import GearSet
 from ..config.checks import require_positive
-from ..dynamics.channels import ChannelLayout
+from ..dynamics.channels import FIXED_FRAME, ChannelLayout
 from ..dynamics.engine import START_STATES, Engine
+from ..dynamics.housing import fixed_frame_acceleration
 from .defaults import DEFAULT_REVOLUTIONS, DEFAULT_SAMPLE_RATE
 
 # Beyond this a record is a typo (a step of 1e-300 s), not a run: 1e12 samples are 8 TB per channel.
@@ -203,18 +204,18 @@ def iter_simulation(
     with sample_progress(total, "simulate", progress) as bar:
         for first in range(0, total, chunk_samples):
             count = min(chunk_samples, total - first)
-            angles, values, speed, torque = runner.chunk(first, count)
-            yield _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque)
+            angles, values, speed, torque, fixed = runner.chunk(first, count)
+            yield _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque, fixed)
             bar.update(count)
 
 
-def _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque) -> Record:
+def _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque, fixed=None) -> Record:
     layout = ChannelLayout(gearset.geometry.planets)
     mf = modulation_functions(angles, gearset.planet_angles(), gearset.sensor)
     vibrations = coupled_vibrations(coupling, values[:, layout.ring_acc_y], values[:, layout.v])
     signal = sensor_signal(mf, vibrations, gearset.sensor)
     time = (first + np.arange(count)) / sample_rate
-    return Record.from_channels(time, angles, values, mf, signal, speed, torque)
+    return Record.from_channels(time, angles, values, mf, signal, speed, torque, fixed=fixed)
 
 
 class _Run:
@@ -236,11 +237,15 @@ class _Run:
         f_mesh = kinematics(gearset, speed0).mesh_frequency_hz
         self.engine = Engine(
             gearset, start=start, input_speed=speed0, input_torque=torque0, mesh_phase=-f_mesh * self.pre / sample_rate,
-            exact_speed=exact_speed,
+            exact_speed=exact_speed, ring_motion=True,  # the ring's motion for the fixed-frame acceleration (.housing)
         )
+        self.public = ChannelLayout(gearset.geometry.planets).count
+        self.ratio = carrier_speed(gearset, 1.0)
         self.next_step = -self.pre  # first output step not yet integrated
         self.exact_speed = exact_speed
-        self.decimator = Decimator(self.filter, self.engine.output_count) if self.filter else None
+        self.decimator = Decimator(self.filter, self.public) if self.filter else None
+        # The fixed-frame acceleration through a decimator of its own: the public channels' stays as it was.
+        self.fixed_decimator = Decimator(self.filter, len(FIXED_FRAME)) if self.filter else None
         self.pending_angles: list[np.ndarray] = []
         self.initial_done = False
 
@@ -306,18 +311,22 @@ class _Run:
         k = first + np.arange(count)
         speed, torque = self._step_inputs(k)
         if self.filter is None:
-            return (*self._point_chunk(first, count), speed, torque)
+            angles, values, fixed = self._point_chunk(first, count)
+            return angles, values, speed, torque, fixed
         L = self.filter.oversampling
         # Integrate every step whose internal intervals the outputs need.
         # Output k's filter spans internal intervals of steps k-D .. k+D-1.
         last_step = first + count + self.pre - 1
         steps = np.arange(self.next_step, last_step)
-        blocks, angles = [], []
+        blocks, fixed_blocks, angles = [], [], []
         for step0, n_steps, s, q, slopes in self._runs(steps):
             edges = np.arange(n_steps * L + 1) / (L * self.fs)
             start_angle = self.engine.carrier_angle
             samples = self._advance(n_steps, s, q, slopes, mean_edges=edges)
-            blocks.append(samples.values)
+            blocks.append(samples.values[:, : self.public])
+            # Each internal mean rotated by the carrier angle at its centre (.housing, before the FIR).
+            omega, rate = self._interval_speeds(n_steps, s, slopes, (np.arange(L) + 0.5) / (L * self.fs))
+            fixed_blocks.append(fixed_frame_acceleration(samples.values, samples.carrier_angle, omega, rate))
             if np.ndim(s) == 0:
                 angles.append(start_angle + carrier_speed(self.gearset, s) * (np.arange(n_steps) / self.fs))
             else:  # a speed per step (and a ramp within it): the angle at each step's start
@@ -326,30 +335,52 @@ class _Run:
                 angles.append(start_angle + turned)
         self.next_step = last_step
         self.pending_angles.extend(angles)
-        values = self.decimator.push(np.concatenate(blocks)) if blocks else np.zeros((0, self.engine.output_count))
+        values = self.decimator.push(np.concatenate(blocks)) if blocks else np.zeros((0, self.public))
+        fixed = (self.fixed_decimator.push(np.concatenate(fixed_blocks)) if fixed_blocks
+                 else np.zeros((0, len(FIXED_FRAME))))
         all_angles = np.concatenate(self.pending_angles)
         # Step angles start at step -pre; output k's angle is that of step k.
         out_angles = all_angles[self.pre : self.pre + count]
         self.pending_angles = [all_angles[count:]]
         if values.shape[0] != count:
             raise RuntimeError(f"acquisition produced {values.shape[0]} samples for {count}")
-        return out_angles, values, speed, torque
+        return out_angles, values, speed, torque, fixed
+
+    def _interval_speeds(self, n_steps: int, s, slopes, offsets: np.ndarray):
+        """Carrier speed (rad/s) and acceleration (rad/s^2) at ``offsets`` (s) into each of ``n_steps`` steps, flat."""
+        if np.ndim(s) == 0:
+            return self.ratio * float(s), 0.0
+        rates = np.zeros(n_steps) if slopes is None else np.asarray(slopes, dtype=float)
+        speed = (np.asarray(s, dtype=float)[:, None] + rates[:, None] * offsets[None, :]).ravel()
+        return self.ratio * speed, self.ratio * np.repeat(rates, offsets.size)
 
     def _point_chunk(self, first: int, count: int):
-        angles, values = [], []
+        angles, values, fixed = [], [], []
         if first == 0:
             # t = 0: the initial state, before any step.
             s0 = self.engine.advance(0.0, sample_times=np.array([0.0]))
             angles.append(s0.carrier_angle)
-            values.append(s0.values)
+            values.append(s0.values[:, : self.public])
+            speed0 = self.ratio * self.engine.input_speed
+            fixed.append(fixed_frame_acceleration(s0.values, s0.carrier_angle, speed0, self._rate_at(0)))
             first, count = 1, count - 1
             if count == 0:
-                return np.concatenate(angles), np.concatenate(values)
+                return np.concatenate(angles), np.concatenate(values), np.concatenate(fixed)
         # Sample k is the end of step k-1.
         steps = np.arange(first - 1, first - 1 + count)
         for step0, n_steps, s, q, slopes in self._runs(steps):
             times = np.arange(1, n_steps + 1) / self.fs
             samples = self._advance(n_steps, s, q, slopes, sample_times=times)
             angles.append(samples.carrier_angle)
-            values.append(samples.values)
-        return np.concatenate(angles), np.concatenate(values)
+            values.append(samples.values[:, : self.public])
+            # The speed at the end of each step (the end of a ramp).
+            omega, rate = self._interval_speeds(n_steps, s, slopes, np.array([1.0 / self.fs]))
+            fixed.append(fixed_frame_acceleration(samples.values, samples.carrier_angle, omega, rate))
+        return np.concatenate(angles), np.concatenate(values), np.concatenate(fixed)
+
+    def _rate_at(self, step: int) -> float:
+        """Carrier acceleration (rad/s^2) over output step ``step``: 0 unless the schedule ramps (linear)."""
+        if self.inputs.interpolation != "linear":
+            return 0.0
+        speed = self._step_inputs(np.array([step, step + 1]))[0]
+        return self.ratio * float(speed[1] - speed[0]) * self.fs

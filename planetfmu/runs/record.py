@@ -37,6 +37,10 @@ class Record:
         Mesh forces of each planet (N).
     input_speed, input_torque : ndarray (K,)
         Sun speed (rad/s) and torque (N*m) held from each sample on.
+    ring_acc_fixed_x, ring_acc_fixed_y : ndarray (K,) or None
+        Ring acceleration in the fixed frame, along the housing's axes
+        (m/s^2; :mod:`planetfmu.dynamics.housing`); None where the runner
+        does not give it.
     """
 
     time: np.ndarray
@@ -50,6 +54,8 @@ class Record:
     ring_mesh_force: np.ndarray
     input_speed: np.ndarray
     input_torque: np.ndarray
+    ring_acc_fixed_x: np.ndarray | None = None
+    ring_acc_fixed_y: np.ndarray | None = None
 
     @property
     def planets(self) -> int:
@@ -71,11 +77,17 @@ class Record:
         }
         out.update({f"v_{i + 1}": self.v[:, i] for i in range(self.planets)})
         out.update({f"mf_{i + 1}": self.mf[:, i] for i in range(self.planets)})
+        if self.ring_acc_fixed_x is not None:  # last, so that the columns before keep their places
+            out["ring_acc_fixed_x"] = self.ring_acc_fixed_x
+            out["ring_acc_fixed_y"] = self.ring_acc_fixed_y
         return out
 
     @classmethod
-    def from_channels(cls, time, carrier_angle, channels, mf, signal, input_speed, input_torque) -> "Record":
-        """A record from engine channels (columns as :class:`planetfmu.dynamics.channels.ChannelLayout`)."""
+    def from_channels(cls, time, carrier_angle, channels, mf, signal, input_speed, input_torque, fixed=None) -> "Record":
+        """A record from engine channels (columns as :class:`planetfmu.dynamics.channels.ChannelLayout`).
+
+        ``fixed`` (K, 2): the fixed-frame ring acceleration x, y, if the runner gives it.
+        """
         channels = np.asarray(channels)
         layout = ChannelLayout.of(channels)
         return cls(
@@ -90,9 +102,12 @@ class Record:
             ring_mesh_force=channels[:, layout.ring_mesh_force],
             input_speed=input_speed,
             input_torque=input_torque,
+            ring_acc_fixed_x=None if fixed is None else np.asarray(fixed)[:, 0],
+            ring_acc_fixed_y=None if fixed is None else np.asarray(fixed)[:, 1],
         )
 
     @classmethod
     def concatenate(cls, parts: list["Record"]) -> "Record":
         names = [f for f in cls.__dataclass_fields__]
-        return cls(**{name: np.concatenate([getattr(p, name) for p in parts]) for name in names})
+        return cls(**{name: None if any(getattr(p, name) is None for p in parts)
+                      else np.concatenate([getattr(p, name) for p in parts]) for name in names})

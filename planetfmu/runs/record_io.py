@@ -84,7 +84,7 @@ def column_unit(name: str) -> str:
         return "s"
     if name == "carrier_angle":
         return "rad"
-    if name in ("signal", "ring_acc_x", "ring_acc_y") or name.startswith("v_"):
+    if name in ("signal", "ring_acc_x", "ring_acc_y", "ring_acc_fixed_x", "ring_acc_fixed_y") or name.startswith("v_"):
         return "m/s^2"
     if name.startswith("mf_"):
         return "1/m"
