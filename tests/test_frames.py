@@ -15,6 +15,7 @@ import pytest
 
 import planetfmu as pf
 from planetfmu.config import GearSet
+from planetfmu.dynamics.channels import ChannelLayout
 from planetfmu.dynamics.kinematics import carrier_speed
 from planetfmu.errors import InputError
 from planetfmu.runs.stream import GearboxStream, StreamFrame, StreamOutputs
@@ -66,7 +67,7 @@ def test_concatenated_frames_are_the_batch_record(K, antialias):
     change = steps // 2  # a step boundary, also a sample instant of the record
     stream = GearboxStream(GEARSET, antialias=antialias, frame_size=K)
     frames = _frames(stream, steps, h, change)
-    assert all(f.values.shape == (K, stream.engine.output_count) for f in frames)
+    assert all(f.values.shape == (K, ChannelLayout(GEARSET.geometry.planets).count) for f in frames)
     values = np.concatenate([f.values for f in frames])
     angles = np.concatenate([f.carrier_angle_frame for f in frames])
     n = values.shape[0]

@@ -39,7 +39,7 @@ def test_columns_layout(paper_gearset):
     names = list(record.columns())
     assert names == ["time", "signal", "ring_acc_x", "ring_acc_y", "carrier_angle"] + [
         f"v_{i}" for i in range(1, 5)
-    ] + [f"mf_{i}" for i in range(1, 5)]
+    ] + [f"mf_{i}" for i in range(1, 5)] + ["ring_acc_fixed_x", "ring_acc_fixed_y"]  # added last (docs/usage.md)
 
 
 def _low_pass(x, fs, cutoff=5e3):

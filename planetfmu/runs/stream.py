@@ -43,7 +43,9 @@ import numpy as np
 
 from ..config import GearSet
 from ..config.checks import require_finite, require_positive
+from ..dynamics.channels import FIXED_FRAME, ChannelLayout
 from ..dynamics.engine import Engine
+from ..dynamics.housing import fixed_frame_acceleration
 from ..dynamics.kinematics import carrier_speed, kinematics
 from ..errors import InputError
 from ..signals.acquisition import AntiAliasFilter, Decimator
@@ -52,14 +54,19 @@ __all__ = ["GearboxStream", "StreamFrame", "StreamOutputs"]
 
 
 class StreamOutputs:
-    """Outputs of one step: carrier angle (rad), carrier speed (rad/s), channels."""
+    """Outputs of one step: carrier angle (rad), carrier speed (rad/s), channels.
 
-    __slots__ = ("carrier_angle", "carrier_speed", "values")
+    ``fixed``: the ring's acceleration in the fixed frame, x and y (m/s^2;
+    :mod:`planetfmu.dynamics.housing`), of the same instant as ``values``.
+    """
 
-    def __init__(self, carrier_angle: float, carrier_speed: float, values: np.ndarray):
+    __slots__ = ("carrier_angle", "carrier_speed", "values", "fixed")
+
+    def __init__(self, carrier_angle: float, carrier_speed: float, values: np.ndarray, fixed: np.ndarray | None = None):
         self.carrier_angle = carrier_angle
         self.carrier_speed = carrier_speed
         self.values = values
+        self.fixed = fixed
 
 
 class StreamFrame:
@@ -79,20 +86,27 @@ class StreamFrame:
         values for K = 1 with antialias (today's :class:`StreamOutputs`).
     carrier_speed : float
         Carrier speed at t + h (rad/s); delayed alike only for K = 1.
+    fixed : ndarray (K, 2)
+        The ring's acceleration in the fixed frame, x and y (m/s^2;
+        :mod:`planetfmu.dynamics.housing`), sample by sample like ``values``.
     """
 
-    __slots__ = ("values", "carrier_angle_frame", "carrier_angle", "carrier_speed")
+    __slots__ = ("values", "carrier_angle_frame", "carrier_angle", "carrier_speed", "fixed")
 
-    def __init__(self, values: np.ndarray, carrier_angle_frame: np.ndarray, carrier_angle: float, carrier_speed: float):
+    def __init__(self, values: np.ndarray, carrier_angle_frame: np.ndarray, carrier_angle: float, carrier_speed: float,
+                 fixed: np.ndarray | None = None):
         self.values = values
         self.carrier_angle_frame = carrier_angle_frame
         self.carrier_angle = carrier_angle
         self.carrier_speed = carrier_speed
+        self.fixed = fixed
 
     @classmethod
     def from_outputs(cls, outputs: StreamOutputs) -> "StreamFrame":
         """The frame of one sample holding ``outputs`` (K = 1), its scalars as they are."""
-        return cls(outputs.values[None, :], np.array([outputs.carrier_angle]), outputs.carrier_angle, outputs.carrier_speed)
+        fixed = None if outputs.fixed is None else np.asarray(outputs.fixed)[None, :]
+        return cls(outputs.values[None, :], np.array([outputs.carrier_angle]), outputs.carrier_angle, outputs.carrier_speed,
+                   fixed)
 
 
 class GearboxStream:
@@ -147,11 +161,14 @@ class GearboxStream:
         self.antialias = bool(antialias)
         self._start = start
         self.engine = Engine(
-            gearset, start=start, input_speed=input_speed, input_torque=input_torque, exact_speed=exact_speed
+            gearset, start=start, input_speed=input_speed, input_torque=input_torque, exact_speed=exact_speed,
+            ring_motion=True,  # the ring's motion for the fixed-frame acceleration (.housing)
         )
+        self._public = ChannelLayout(gearset.geometry.planets).count  # the engine's public channels
         self._step_size: float | None = None  # fixed by the first step with antialias
         self._intervals = 0
         self._fir: Decimator | None = None
+        self._fixed_fir: Decimator | None = None  # the fixed-frame acceleration's own (the public channels' stays)
         self._history: deque[tuple[float, float]] = deque()  # (angle, carrier speed) at step ends (K = 1)
         self._angles = np.zeros(0)  # K > 1 with antialias: angles of the last D sample instants (rad)
         self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
@@ -185,6 +202,8 @@ class GearboxStream:
             "step_size": self._step_size,
             "fir": None if self._fir is None else self._fir.get_state(),
         }
+        if self._fixed_fir is not None:
+            state["fixed_fir"] = self._fixed_fir.get_state()
         if self.frame_size == 1:
             state["history"] = [list(item) for item in self._history]
         else:
@@ -232,7 +251,7 @@ class GearboxStream:
             raise InputError(f"not a gearbox stream state: {error}") from None
         if (step_size is None) != (fir_state is None) or (fir_state is not None and not self.antialias):
             raise InputError("the state belongs to a stream of another antialias setting")
-        fir, intervals = None, 0
+        fir, fixed_fir, intervals = None, None, 0
         if fir_state is not None:
             step_size = _check_step(step_size)
             design = AntiAliasFilter(K / step_size)
@@ -247,13 +266,18 @@ class GearboxStream:
                     f"gearbox stream state: angles must hold the {D} sample angles of the "
                     f"acquisition's delay line, got {angles.size}"
                 )
-            fir, intervals = Decimator(design, self.engine.output_count), design.oversampling
+            fir, intervals = Decimator(design, self._public), design.oversampling
             fir.set_state(fir_state)
+            fixed_fir = Decimator(design, len(FIXED_FRAME))
+            if "fixed_fir" not in state:
+                raise InputError("gearbox stream state: it holds no fixed_fir (the fixed-frame acceleration's filter)")
+            fixed_fir.set_state(state["fixed_fir"])
         elif K > 1 and angles.size != 0:
             raise InputError(f"gearbox stream state: angles must be empty before the acquisition starts, got {angles.size}")
         # The last check: Engine.set_state leaves the engine as it was if it refuses.
         self.engine.set_state(engine_state)
         self._time, self._step_size, self._intervals, self._fir = time, step_size, intervals, fir
+        self._fixed_fir = fixed_fir
         if K == 1:
             self._history = deque(history, maxlen=self.delay_steps + 1 if fir is not None else None)
         else:
@@ -267,7 +291,10 @@ class GearboxStream:
     def outputs(self) -> StreamOutputs:
         """Point values at the current instant (before the first step, also with antialias)."""
         engine = self.engine
-        return StreamOutputs(engine.carrier_angle, carrier_speed(self.gearset, engine.input_speed), engine.outputs())
+        speed = carrier_speed(self.gearset, engine.input_speed)
+        values = engine.outputs()
+        fixed = fixed_frame_acceleration(values, engine.carrier_angle, speed)
+        return StreamOutputs(engine.carrier_angle, speed, values[: self._public], fixed)
 
     def step_frame(self, step_size: float, input_speed: float, input_torque: float, *, at: float | None = None) -> StreamFrame:
         """:meth:`step`, always as a :class:`StreamFrame` (for K = 1 one sample, scalars as in :class:`StreamOutputs`)."""
@@ -311,7 +338,9 @@ class GearboxStream:
             out = self._step_frame(step_size, input_speed, input_torque)
         elif not self.antialias:
             values = self.engine.step(step_size, input_speed, input_torque)
-            out = StreamOutputs(self.engine.carrier_angle, self._carrier_speed(self.engine.input_speed), values)
+            speed, angle = self._carrier_speed(self.engine.input_speed), self.engine.carrier_angle
+            fixed = fixed_frame_acceleration(values, angle, speed)
+            out = StreamOutputs(angle, speed, values[: self._public], fixed)
         elif self._step_size is None:
             out = self._begin_acquisition(step_size, input_speed, input_torque)
         elif abs(step_size - self._step_size) > 1e-9 * self._step_size:
@@ -321,7 +350,8 @@ class GearboxStream:
             )
         else:
             out = self._acquire(
-                self.engine, self._fir, self._history, self._step_size, self._intervals, input_speed, input_torque
+                self.engine, (self._fir, self._fixed_fir), self._history, self._step_size, self._intervals,
+                input_speed, input_torque,
             )
         self._time = start + step_size
         return out
@@ -334,8 +364,10 @@ class GearboxStream:
             times[-1] = step_size
             samples = self.engine.advance(step_size, input_speed, input_torque, sample_times=times)
             engine = self.engine
+            speed = self._carrier_speed(engine.input_speed)
+            fixed = fixed_frame_acceleration(samples.values, samples.carrier_angle, speed)
             return StreamFrame(
-                samples.values, samples.carrier_angle, engine.carrier_angle, self._carrier_speed(engine.input_speed)
+                samples.values[:, : self._public], samples.carrier_angle, engine.carrier_angle, speed, fixed
             )
         if self._step_size is None:
             return self._begin_frames(step_size, input_speed, input_torque)
@@ -345,12 +377,13 @@ class GearboxStream:
                 f"got {step_size!r}"
             )
         frame, self._angles = self._acquire_frame(
-            self.engine, self._fir, self._angles, self._step_size, self._intervals, input_speed, input_torque
+            self.engine, (self._fir, self._fixed_fir), self._angles, self._step_size, self._intervals, input_speed,
+            input_torque,
         )
         return frame
 
     def _settled_acquisition(self, sample_rate: float, sample: float, input_speed, input_torque):
-        """The filter for ``sample_rate`` (Hz), a fresh engine and its decimator, built aside.
+        """The filter for ``sample_rate`` (Hz), a fresh engine and its two decimators (channels, fixed frame), built aside.
 
         The engine restarts 2*D samples of ``sample`` (s) before the current
         phase, settled on the first inputs, so that the filter holds real
@@ -367,8 +400,9 @@ class GearboxStream:
             input_torque=input_torque,
             mesh_phase=self.engine.phase - f_mesh * 2 * design.delay_samples * sample,
             exact_speed=self.engine.exact_speed,
+            ring_motion=True,
         )
-        return design, engine, Decimator(design, engine.output_count)
+        return design, engine, (Decimator(design, self._public), Decimator(design, len(FIXED_FRAME)))
 
     def _begin_frames(self, step_size: float, input_speed, input_torque) -> StreamFrame:
         # As _begin_acquisition, in samples of h/K: built aside, kept once the first step succeeded.
@@ -377,19 +411,25 @@ class GearboxStream:
         design, engine, fir = self._settled_acquisition(K / step_size, sample, input_speed, input_torque)
         D, L = design.delay_samples, design.oversampling
         angles = np.empty(2 * D)
+        omega = self._carrier_speed(float(input_speed))
+        centres = (np.arange(L) + 0.5) * (sample / L)
         for j in range(2 * D):  # 2*D samples fill the filter; their one output is not needed
-            fir.push(engine.step_means(sample, input_speed, input_torque, L))
+            start_angle = engine.carrier_angle
+            means = engine.step_means(sample, input_speed, input_torque, L)
+            fir[0].push(means[:, : self._public])
+            fir[1].push(fixed_frame_acceleration(means, start_angle + omega * centres, omega))
             angles[j] = engine.carrier_angle
         frame, angles = self._acquire_frame(engine, fir, angles[D:], step_size, L, input_speed, input_torque)
-        self.engine, self._fir, self._angles = engine, fir, angles
+        self.engine, (self._fir, self._fixed_fir), self._angles = engine, fir, angles
         self._step_size, self._intervals = step_size, L
         return frame
 
     def _acquire_frame(self, engine, fir, angles, step_size, intervals, input_speed, input_torque):
         """One acquisition step of K samples: (frame, the D sample angles still to report).
 
-        Only the engine can refuse, before it changes anything; ``fir`` is
-        pushed only after it succeeded and ``angles`` is not modified.
+        Only the engine can refuse, before it changes anything; ``fir`` (the
+        channels' and the fixed frame's decimators) is pushed only after it
+        succeeded and ``angles`` is not modified.
         """
         K = self.frame_size
         start_angle = engine.carrier_angle
@@ -397,15 +437,19 @@ class GearboxStream:
         # several switching instants its per-segment path is ~50 times faster.
         edges = np.arange(intervals * K + 1) * (step_size / (intervals * K))
         edges[-1] = step_size
-        means = engine.advance(step_size, input_speed, input_torque, mean_edges=edges).values
+        samples = engine.advance(step_size, input_speed, input_torque, mean_edges=edges)
+        means = samples.values
         speed = self._carrier_speed(engine.input_speed)
+        # Each internal mean rotated by the carrier angle at its centre, before the FIR (.housing).
+        fixed_means = fixed_frame_acceleration(means, samples.carrier_angle, speed)
         new = np.empty(K)
         new[:-1] = start_angle + speed * (np.arange(1, K) * (step_size / K))
         new[-1] = engine.carrier_angle
-        values = fir.push(means)
+        values = fir[0].push(means[:, : self._public])
+        fixed = fir[1].push(fixed_means)
         line = np.concatenate([angles, new])
         # The filter's centre is D samples back: report the angles of those instants.
-        return StreamFrame(values, line[:K], engine.carrier_angle, speed), line[K:]
+        return StreamFrame(values, line[:K], engine.carrier_angle, speed, fixed), line[K:]
 
     def _check_time(self, at, step_size: float) -> float:
         at = require_finite("communication point", at)
@@ -425,24 +469,30 @@ class GearboxStream:
         for _ in range(2 * D):  # the first 2*D - 1 fill the filter, the last output is not needed
             self._acquire(engine, fir, history, step_size, intervals, input_speed, input_torque)
         out = self._acquire(engine, fir, history, step_size, intervals, input_speed, input_torque)
-        self.engine, self._fir, self._history = engine, fir, history
+        self.engine, (self._fir, self._fixed_fir), self._history = engine, fir, history
         self._step_size, self._intervals = step_size, intervals
         return out
 
     def _acquire(self, engine, fir, history, step_size, intervals, input_speed, input_torque) -> StreamOutputs | None:
-        """One acquisition step of ``engine`` into ``fir`` and ``history``; None while the filter fills.
+        """One acquisition step of ``engine`` into ``fir`` (the channels' and the fixed frame's decimators) and
+        ``history``; None while the filter fills.
 
         Only the engine can refuse (invalid inputs), and it does so before it
         changes anything, so a refused step leaves all three as they were.
         """
+        start_angle = engine.carrier_angle
         means = engine.step_means(step_size, input_speed, input_torque, intervals)
-        history.append((engine.carrier_angle, self._carrier_speed(engine.input_speed)))
-        values = fir.push(means)
+        omega = self._carrier_speed(engine.input_speed)
+        history.append((engine.carrier_angle, omega))
+        values = fir[0].push(means[:, : self._public])
+        # Each internal mean rotated by the carrier angle at its centre, before the FIR (.housing).
+        centres = start_angle + omega * ((np.arange(intervals) + 0.5) * (step_size / intervals))
+        fixed = fir[1].push(fixed_frame_acceleration(means, centres, omega))
         if values.shape[0] == 0:
             return None
         # The filter's centre is D steps back: report that instant's angle and speed.
         angle, speed = history[0]
-        return StreamOutputs(angle, speed, values[0])
+        return StreamOutputs(angle, speed, values[0], fixed[0])
 
 
 def _check_frame_size(frame_size) -> int:
