@@ -55,6 +55,7 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi2Slave):
         self._stream = self._new_stream(fmi.parameter_values(self, self._specs), self.input_speed, self.input_torque)
         out = self._stream.outputs()
         self._publish_scalars(out)
+        self._publish_fixed(out)
         if self._frame_size == 1:
             self.acquisition_delay_steps = self._stream.delay_steps
             self._publish(out)

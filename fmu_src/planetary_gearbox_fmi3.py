@@ -60,6 +60,7 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi3Slave):
             for name, value in zip(self._channels, out.values.tolist()):
                 self.__dict__[name] = np.full(K, value)
             self.carrier_angle_frame = np.full(K, out.carrier_angle)
+        self._publish_fixed(out)
 
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
@@ -89,3 +90,10 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi3Slave):
             for c, name in enumerate(self._channels):
                 self.__dict__[name] = values[c].copy()
             self.carrier_angle_frame = np.array(out.carrier_angle_frame, dtype=float)
+
+    def _publish_fixed(self, out):
+        """The fixed-frame ring acceleration: scalars, or one Float64 array of K samples each (K > 1)."""
+        fixed = np.atleast_2d(np.asarray(out.fixed, dtype=float))
+        for j, name in enumerate(fmi.FIXED_FRAME):
+            self.__dict__[name] = float(fixed[0, j]) if self._frame_size == 1 else np.broadcast_to(
+                fixed[:, j], (self._frame_size,)).copy()

@@ -136,7 +136,12 @@ class GearboxSlave:
             return False
         self._publish_scalars(out)
         self._publish(out)
+        self._publish_fixed(out)
         return True
+
+    def _publish_fixed(self, out):
+        """Write the fixed-frame ring acceleration of ``out`` (docs/fmu.md): scalars, or frames ``name[k]``."""
+        self.__dict__.update(variables.fixed_frame_outputs(out, self._frame_size))
 
     def _before_step(self, current_time):
         """Called with the stream in place before it steps from ``current_time``."""

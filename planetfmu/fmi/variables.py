@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import Body, Damping, GearSet, Geometry, Mesh, Problem, Sensor, gearset_from_dict, gearset_to_dict
-from ..dynamics.channels import output_names
+from ..dynamics.channels import FIXED_FRAME, output_names
 from ..dynamics.kinematics import kinematics
 from ..dynamics.stability import UnstableOperatingPoint
 from ..errors import ConfigError
@@ -67,6 +67,8 @@ __all__ = [
     "frame_outputs",
     "initial_frame_outputs",
     "check_frame_inputs",
+    "FIXED_FRAME",
+    "fixed_frame_outputs",
 ]
 
 CONFIG_FILE = "planetfmu_config.json"  # in the FMU's resources: the build-time config
@@ -315,6 +317,8 @@ def _gearbox_output_texts(n: int) -> dict:
         "ring_acc_x": ("m/s2", "ring acceleration along x, carrier frame", {}),
         "ring_acc_y": ("m/s2", "ring acceleration along y, carrier frame", {}),
         "carrier_angle_frame": ("rad", "carrier angle at the sample's instant (delayed like the vibration)", {}),
+        "ring_acc_fixed_x": ("m/s2", "ring acceleration along the housing's x, fixed frame (docs/model.md)", {}),
+        "ring_acc_fixed_y": ("m/s2", "ring acceleration along the housing's y, fixed frame (docs/model.md)", {}),
     }
     for i in range(1, n + 1):
         texts[f"v_{i}"] = ("m/s2", f"planet {i} contribution: dynamic ring-mesh force / ring mass", {})
@@ -391,7 +395,7 @@ def gearbox_variables(gearset: GearSet, frame_size: int = 1) -> list[VariableSpe
     n = gearset.geometry.planets
     texts = _gearbox_output_texts(n)
     if K == 1:
-        for name in GEARBOX_OUTPUTS + tuple(output_names(n)):
+        for name in GEARBOX_OUTPUTS + tuple(output_names(n)) + FIXED_FRAME:
             unit, text, bounds = texts[name]
             specs.append(_real(name, 0.0, unit, text, "output", "continuous", "calculated", **bounds))
         return specs
@@ -399,7 +403,7 @@ def gearbox_variables(gearset: GearSet, frame_size: int = 1) -> list[VariableSpe
         unit, text, bounds = texts[name]
         specs.append(_real(name, 0.0, unit, f"{text}, at the end of the step (undelayed)", "output", "continuous",
                            "calculated", **bounds))
-    for name in tuple(output_names(n)) + FRAME_CHANNELS:
+    for name in tuple(output_names(n)) + FRAME_CHANNELS + FIXED_FRAME:
         unit, text, bounds = texts[name]
         for k in range(1, K + 1):
             specs.append(_real(frame_name(name, k), 0.0, unit, f"{text}, sample {k} of {K}", "output", "continuous",
@@ -505,6 +509,22 @@ def frame_outputs(frame) -> list[float]:
     import numpy as np
 
     return np.column_stack([frame.values, frame.carrier_angle_frame]).T.ravel().tolist()
+
+
+def fixed_frame_outputs(out, frame_size: int) -> dict:
+    """The gearbox's fixed-frame outputs :data:`FIXED_FRAME` of a step, by FMI 2 variable name.
+
+    ``out`` is a :class:`~planetfmu.runs.stream.StreamOutputs` (K = 1, or
+    the point values before the first step of a K > 1 build: every sample
+    holds them) or a :class:`~planetfmu.runs.stream.StreamFrame`.
+    """
+    import numpy as np
+
+    fixed = np.atleast_2d(np.asarray(out.fixed, dtype=float))  # (samples, 2)
+    if frame_size == 1:
+        return dict(zip(FIXED_FRAME, fixed[0].tolist()))
+    fixed = np.broadcast_to(fixed, (frame_size, len(FIXED_FRAME)))
+    return dict(zip(frame_names(FIXED_FRAME, frame_size), fixed.T.ravel().tolist()))
 
 
 def initial_frame_outputs(outputs, frame_size: int) -> list[float]:

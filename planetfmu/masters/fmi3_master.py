@@ -24,7 +24,7 @@ from ..config import GearSet
 from ..dynamics.channels import ChannelLayout
 from ..errors import FmuError, InputError
 from ..fmi import DEFAULT_FMU_DIR
-from ..fmi.variables import FRAME_CHANNELS
+from ..fmi.variables import FIXED_FRAME, FRAME_CHANNELS
 from ..runs.batch import Record
 from ..signals.sensor import sensor_connections
 from .chain import frame_records, frame_rows, prepare_chain
@@ -149,7 +149,7 @@ def iter_run(
     n = gearset.geometry.planets
     layout = ChannelLayout(n)
     angle = "carrier_angle" if K == 1 else FRAME_CHANNELS[0]  # the angle of each sample's instant
-    gb_names = layout.names + [angle]  # gearbox outputs read, each K values
+    gb_names = layout.names + [angle] + list(FIXED_FRAME)  # gearbox outputs read, each K values
     se_out_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
     wiring = [(angle if source == "carrier_angle" else source, target) for source, target in sensor_connections(run.coupling, n)]
     rows_of = {name: i for i, name in enumerate(gb_names)}

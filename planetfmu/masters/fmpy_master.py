@@ -40,7 +40,7 @@ from .chain import ChainRun, frame_records, frame_rows, prepare_chain
 from .records import record_from_outputs
 from .fmu_instance import FmuInstance, RealPort
 from ..errors import InputError
-from ..fmi.variables import FRAME_CHANNELS, frame_connections, frame_names
+from ..fmi.variables import FIXED_FRAME, FRAME_CHANNELS, frame_connections, frame_names
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
 from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, sample_progress
@@ -110,7 +110,7 @@ def iter_run(
     layout = ChannelLayout(n)
     wiring = sensor_connections(coupling, n)
     # One row per sample: the gearbox outputs read, then the sensor outputs read.
-    gb_names = ["carrier_angle"] + layout.names
+    gb_names = ["carrier_angle"] + layout.names + list(FIXED_FRAME)
     se_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
     wired = [gb_names.index(source) for source, _ in wiring]  # gearbox value feeding each sensor input
     gearbox = FmuInstance(gearbox_path, "gearbox")
@@ -183,7 +183,7 @@ def _iter_frames(gearset, run: ChainRun, *, fmu_dir, fmus, progress) -> Iterator
     gearbox_path, sensor_path = fmus if fmus is not None else _built(gearset, fmu_dir, K)
     n = gearset.geometry.planets
     layout = ChannelLayout(n)
-    channels = layout.names + list(FRAME_CHANNELS)  # gearbox frame rows, in this order
+    channels = layout.names + list(FRAME_CHANNELS) + list(FIXED_FRAME)  # gearbox frame rows, in this order
     gb_names = frame_names(channels, K)
     se_out_names = frame_names(["signal"] + [f"mf_{i}" for i in range(1, n + 1)], K)
     wiring = frame_connections(run.coupling, n, K)

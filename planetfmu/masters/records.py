@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..dynamics.channels import ChannelLayout
+from ..dynamics.channels import FIXED_FRAME, ChannelLayout
 from ..errors import InputError
 from ..runs.defaults import DEFAULT_SAMPLE_RATE
 from ..runs.record import Record
@@ -20,7 +20,8 @@ def record_from_outputs(outputs: Mapping[str, np.ndarray], planets: int, index: 
 
     Every master builds its record here, by name, from the gearbox outputs
     ``carrier_angle`` and the engine channels
-    (:class:`~planetfmu.dynamics.channels.ChannelLayout` names) and the sensor
+    (:class:`~planetfmu.dynamics.channels.ChannelLayout` names), the
+    fixed-frame ``ring_acc_fixed_x``/``_y`` where the master read them, and the sensor
     outputs ``signal`` and ``mf_1..mf_N``, already aligned to the samples.
 
     Parameters
@@ -46,6 +47,7 @@ def record_from_outputs(outputs: Mapping[str, np.ndarray], planets: int, index: 
         If a column is missing.
     """
     layout = ChannelLayout(planets)
+    fixed = np.column_stack([outputs[name] for name in FIXED_FRAME]) if all(n in outputs for n in FIXED_FRAME) else None
     return Record.from_channels(
         index / sample_rate,
         outputs["carrier_angle"],
@@ -54,6 +56,7 @@ def record_from_outputs(outputs: Mapping[str, np.ndarray], planets: int, index: 
         outputs["signal"],
         speeds[index],
         torques[index],
+        fixed=fixed,
     )
 
 
