@@ -49,7 +49,8 @@ def test_simulate_and_sidebands(capsys, tmp_path):
     code, out, _ = run(capsys, "simulate", "--revolutions", "2", "--out", str(record))
     assert code == 0 and "wrote" in out
     header = record.read_text().splitlines()[0]
-    assert header == "time,signal,ring_acc_x,ring_acc_y,carrier_angle,v_1,v_2,v_3,v_4,mf_1,mf_2,mf_3,mf_4"
+    assert header == ("time,signal,ring_acc_x,ring_acc_y,carrier_angle,v_1,v_2,v_3,v_4,mf_1,mf_2,mf_3,mf_4,"
+                      "ring_acc_fixed_x,ring_acc_fixed_y")
     table = tmp_path / "lines.csv"
     code, out, _ = run(capsys, "sidebands", str(record), "--harmonics", "3", "--orders", "4", "--out", str(table))
     assert code == 0 and "3*GMF + 4*fc" in out

@@ -107,7 +107,7 @@ def test_variables_are_the_fmi2_ones_with_frames_as_arrays(fmu_dir, K):
                 assert f"{name}[{K}]" in fmi2 and f"{name}[{K + 1}]" not in fmi2
             else:
                 assert not v.dimensions
-        assert arrays == (0 if K == 1 else {"PlanetaryGearbox": 3 * N + 3, "RingSensor": 2 * N + 2}[fmi2_name])
+        assert arrays == (0 if K == 1 else {"PlanetaryGearbox": 3 * N + 5, "RingSensor": 2 * N + 2}[fmi2_name])
         covered = {name.partition("[")[0] for name in fmi2}
         assert covered == set(fmi3) - {"time"}
         # Same default experiment and flags (under FMI 3 names).

@@ -58,7 +58,7 @@ EXPECTED_UNITS = {
 EXPECTED_UNIT_OF = {
     "module": "m", "pressure_angle": "rad", "input_speed": "rad/s", "input_torque": "N.m",
     "carrier_angle": "rad", "carrier_speed": "rad/s", "mesh_frequency": "Hz", "ring_acc_x": "m/s2",
-    "ring_acc_y": "m/s2", "damping_mass_coefficient": "1/s", "damping_stiffness_coefficient": "s",
+    "ring_acc_y": "m/s2", "ring_acc_fixed_x": "m/s2", "ring_acc_fixed_y": "m/s2", "damping_mass_coefficient": "1/s", "damping_stiffness_coefficient": "s",
     "ring_radius": "m", "carrier_radius": "m", "sensor_angle": "rad", "hann_alpha": "1", "hann_beta": "1",
     "signal": "m/s2",
 }
@@ -267,6 +267,7 @@ def test_gearbox_outputs_after_init_are_what_initialisation_computes(fmus, descr
     stream = GearboxStream(gearset, antialias=antialias, input_speed=180.0, input_torque=275.0)
     out = stream.outputs()
     expected = [out.carrier_angle, out.carrier_speed, 93 * out.carrier_speed / (2 * math.pi)] + out.values.tolist()
+    expected += out.fixed.tolist()  # ring_acc_fixed_x, _y, declared last
     assert list(got.values()) == expected
     assert delay == stream.delay_steps == (17 if antialias else 0)
     assert got["ring_mesh_force_1"] != 0.0 and got["carrier_speed"] > 0

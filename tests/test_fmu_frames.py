@@ -311,7 +311,7 @@ def test_k1_is_todays_interface_and_kept_apart_from_frames(fmu_dir):
         assert not any("[" in n for n in names) and "frame_size" not in names
     names = [spec.name for spec in gearbox_variables(GEARSET)]
     assert "acquisition_delay_steps" in names and "acquisition_delay_samples" not in names
-    assert names[-len(ChannelLayout(N).names):] == ChannelLayout(N).names
+    assert names[-len(ChannelLayout(N).names) - 2:] == ChannelLayout(N).names + ["ring_acc_fixed_x", "ring_acc_fixed_y"]
     built = build_fmus(GEARSET, fmu_dir)  # K = 1 next to the frame FMUs, which stay
     assert (built.gearbox.name, built.sensor.name) == ("PlanetaryGearbox.fmu", "RingSensor.fmu")
     assert list(_names(built.gearbox)) == names

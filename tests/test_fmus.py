@@ -47,6 +47,7 @@ def test_variable_names_units_and_bounds(fmu_dir):
     outputs = {n for n, v in gearbox.items() if v.causality == "output"}
     expected = {"carrier_angle", "carrier_speed", "ring_acc_x", "ring_acc_y", "mesh_frequency", "acquisition_delay_steps"}
     expected |= {f"{p}_{i}" for p in ("v", "sun_mesh_force", "ring_mesh_force") for i in range(1, 5)}
+    expected |= {"ring_acc_fixed_x", "ring_acc_fixed_y"}
     assert outputs == expected
     for name in ("sun_teeth", "ring_teeth", "module", "pressure_angle", "sun_mass", "planet_bearing_stiffness",
                  "mesh_sun_planet_stiffness_max", "damping_stiffness_coefficient", "ring_torsional_stiffness"):

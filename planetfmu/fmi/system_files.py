@@ -39,7 +39,7 @@ from xml.dom import minidom
 from ..config import GearSet
 from ..errors import InputError
 from .variables import (
-    FRAME_CHANNELS, VariableSpec, fmu_file_name, frame_connections, frame_names, gearbox_variables, sensor_variables,
+    FIXED_FRAME, FRAME_CHANNELS, VariableSpec, fmu_file_name, frame_connections, frame_names, gearbox_variables, sensor_variables,
 )
 from ..dynamics.channels import ChannelLayout
 from ..signals.sensor import COUPLINGS
@@ -146,9 +146,9 @@ def _ssd(gearset: GearSet, coupling: str, frame_size: int = 1) -> bytes:
     pairs = frame_connections(coupling, n, frame_size)
     sensor_outputs = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
     if frame_size == 1:
-        gearbox_outputs = ["carrier_angle"] + ChannelLayout(n).names
+        gearbox_outputs = ["carrier_angle"] + ChannelLayout(n).names + list(FIXED_FRAME)
     else:
-        gearbox_outputs = frame_names(ChannelLayout(n).names + list(FRAME_CHANNELS), frame_size)
+        gearbox_outputs = frame_names(ChannelLayout(n).names + list(FRAME_CHANNELS) + list(FIXED_FRAME), frame_size)
         sensor_outputs = frame_names(sensor_outputs, frame_size)
     for name, source, kinds in (
         (GEARBOX, f"resources/{fmu_file_name('PlanetaryGearbox', frame_size)}", [(n, "output") for n in gearbox_outputs]),

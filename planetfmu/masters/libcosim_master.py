@@ -45,7 +45,7 @@ from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..runs.inputs import InputSchedule
 from ..runs.batch import DEFAULT_SAMPLE_RATE, Record, prepare_run, sample_progress
 from ..fmi.system_files import check_nanosecond_step, osp_structure
-from ..fmi.variables import FRAME_CHANNELS, frame_names
+from ..fmi.variables import FIXED_FRAME, FRAME_CHANNELS, frame_names
 from .records import frame_run_options, record_from_outputs
 
 __all__ = ["iter_run", "libcosim_available"]
@@ -140,7 +140,7 @@ def iter_run(
     _check_start(gearset, speeds[0], torques[0])
     built = build_fmus(gearset, fmu_dir)
     n = gearset.geometry.planets
-    gearbox_names = ["carrier_angle"] + ChannelLayout(n).names
+    gearbox_names = ["carrier_angle"] + ChannelLayout(n).names + list(FIXED_FRAME)
     sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
     system = _System(
         osp_structure(coupling, n, step_ns * 1e-9, antialias, str(built.gearbox.resolve()), str(built.sensor.resolve())),
@@ -187,7 +187,7 @@ def _iter_frames(
     _check_start(gearset, speeds[0], torques[0])
     built = build_fmus(gearset, fmu_dir, frame_size=K)
     n = gearset.geometry.planets
-    gearbox_channels = ChannelLayout(n).names + list(FRAME_CHANNELS)
+    gearbox_channels = ChannelLayout(n).names + list(FRAME_CHANNELS) + list(FIXED_FRAME)
     sensor_channels = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
     system = _System(
         osp_structure(

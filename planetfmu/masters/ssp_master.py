@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import GearSet
-from ..dynamics.channels import ChannelLayout
+from ..dynamics.channels import FIXED_FRAME, ChannelLayout
 from ..errors import FmuError, InputError
 from ..fmi.build import DEFAULT_FMU_DIR, build_fmus
 from ..fmi.system_files import write_system_files
@@ -148,7 +148,7 @@ def iter_run(
     finally:
         shutil.rmtree(private, ignore_errors=True)
     n = gearset.geometry.planets
-    gearbox_names = ["carrier_angle"] + ChannelLayout(n).names
+    gearbox_names = ["carrier_angle"] + ChannelLayout(n).names + list(FIXED_FRAME)
     sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
     first_sample = max(0, 1 - delay)  # without the delay, sample 0 is not in the table
     for first in range(first_sample, total, chunk_samples):
@@ -186,7 +186,7 @@ def _iter_frames(gearset, coupling, antialias, fmu_dir, chunk_samples, inputs, t
     finally:
         shutil.rmtree(private, ignore_errors=True)
     n = gearset.geometry.planets
-    gearbox_names = ChannelLayout(n).names + ["carrier_angle_frame"]
+    gearbox_names = ChannelLayout(n).names + ["carrier_angle_frame"] + list(FIXED_FRAME)
     sensor_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
 
     def frame(component, name):  # (rows, K): row r, sample k + 1
