@@ -48,6 +48,7 @@ def test_variable_names_units_and_bounds(fmu_dir):
     expected = {"carrier_angle", "carrier_speed", "ring_acc_x", "ring_acc_y", "mesh_frequency", "acquisition_delay_steps",
                 "sun_torque", "ring_torque"}
     expected |= {f"{p}_{i}" for p in ("v", "sun_mesh_force", "ring_mesh_force") for i in range(1, 5)}
+    expected |= {"ring_acc_fixed_x", "ring_acc_fixed_y"}
     assert outputs == expected
     for name in ("sun_teeth", "ring_teeth", "module", "pressure_angle", "sun_mass", "planet_bearing_stiffness",
                  "mesh_sun_planet_stiffness_max", "damping_stiffness_coefficient", "ring_torsional_stiffness"):
