@@ -1,7 +1,7 @@
 """The package layout: layers import only earlier layers, and the physics needs no FMI tool.
 
 The layers follow the data flow (planetfmu/__init__.py): configuration ->
-dynamics -> signals -> runs -> fmi -> masters -> reports -> sweep -> cli.  A module may
+dynamics -> signals -> runs -> drivetrain -> fmi -> masters -> reports -> sweep -> cli.  A module may
 import its own layer and the layers before it; a later import would hide a
 cycle in the architecture.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "planetfmu"
-LAYERS = ["errors", "_lazy", "config", "dynamics", "signals", "runs", "fmi", "masters", "reports", "sweep", "cli"]
+LAYERS = ["errors", "_lazy", "config", "dynamics", "signals", "runs", "drivetrain", "fmi", "masters", "reports", "sweep", "cli"]
 
 
 def _layer(module: str) -> str:
@@ -86,9 +86,9 @@ def test_fmus_bundle_whole_layers_up_to_fmi(built_gearbox):
     with zipfile.ZipFile(built_gearbox) as archive:
         names = archive.namelist()
     bundled = {Path(n).parts[2] for n in names if n.startswith("resources/planetfmu_") and len(Path(n).parts) > 3}
-    assert bundled == {"config", "dynamics", "signals", "runs", "fmi"}
+    assert bundled == {"config", "dynamics", "signals", "runs", "drivetrain", "fmi"}
     # Every source file of those layers is in, so nothing depends on a hand-kept list.
-    for layer in ("config", "dynamics", "signals", "runs", "fmi"):
+    for layer in ("config", "dynamics", "signals", "runs", "drivetrain", "fmi"):
         for source in (PACKAGE / layer).glob("*.py"):
             assert any(n.endswith(f"/{layer}/{source.name}") for n in names), f"{layer}/{source.name}"
 

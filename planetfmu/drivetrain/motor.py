@@ -12,6 +12,8 @@ Anti-windup is the conditioning technique (Hanus, Kinnaert & Henrotte 1987):
 while the limit holds, the integrator state is kept at the value that puts
 the unsaturated law exactly on the limit, z = (+-T_max - kp e)/ki, so the
 controller leaves the limit without delay or overshoot of the integrator.
+Whenever the law lies beyond the limit at the start of a step (a start from
+rest, a new command), the integrator is first moved onto the limit.
 
 Both phases are integrated exactly for inputs held over a step:
 
@@ -53,6 +55,7 @@ MOTOR_DEFAULTS = {
     "initial_speed": 0.0,
 }
 _LIMIT_TOLERANCE = 1e-12  # relative: |u| within this of T_max counts as on the limit
+_MAX_PHASES = 64  # saturated and unsaturated phases in one step at the most
 
 
 @dataclass(frozen=True)
@@ -159,15 +162,19 @@ class Motor(Component):
         h = self._check_step(step_size, at)
         command, load = self._inputs(speed_command=speed_command, load_torque=load_torque)
         state = (self._speed, self._integral, self._angle)
-        elapsed = 0.0
+        elapsed, phases = 0.0, 0
         while elapsed < h:
-            remaining = h - elapsed
-            sign = self._limit_sign(*state, command, load)
+            remaining, phases = h - elapsed, phases + 1
+            state = self._conditioned(*state, command)
+            sign = self._limit_sign(*state, command, load) if phases < _MAX_PHASES else 0
             if sign:
                 duration, state = self._saturated(remaining, sign, *state, command, load)
-            else:
-                duration, new = self._unsaturated(remaining, *state, command, load)
-                if duration == 0.0:  # grazing the limit (rounding): move on, the output is clipped
+                if not elapsed + duration > elapsed:  # on the switching surface by rounding: it leaves the limit now
+                    sign = 0
+            if not sign:
+                detect = phases < _MAX_PHASES  # (a last resort against chattering: the output is clipped)
+                duration, new = self._unsaturated(remaining, *state, command, load, detect=detect)
+                if not elapsed + duration > elapsed:  # grazing the limit (rounding): move on, the output is clipped
                     duration, new = self._unsaturated(remaining, *state, command, load, detect=False)
                 state = new
             elapsed = h if duration >= remaining else elapsed + duration
@@ -175,6 +182,13 @@ class Motor(Component):
         self._command = command
         self._advance_clock(h)
         return self.outputs()
+
+    def _conditioned(self, w, z, angle, command):
+        """The state with the integrator moved onto the limit if the law lies beyond it (a start, a new command)."""
+        u = self._law(w, z, command)
+        if abs(u) > self.torque_limit:
+            z = (math.copysign(self.torque_limit, u) - self.speed_gain * (command - w)) / self.integral_gain
+        return (w, z, angle)
 
     def _limit_sign(self, w, z, angle, command, load) -> int:
         """+1 or -1 if the torque is on (or beyond) that limit and stays there, else 0."""
