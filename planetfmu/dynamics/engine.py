@@ -842,6 +842,16 @@ class Engine:
             For a negative or non-finite step or invalid inputs, or a speed at
             which the free vibration does not decay; nothing changes then.
         """
+        self._begin_step(duration, input_speed, input_torque)
+        for start, length in self._walk(duration):
+            if len(self._tracks) == 1 and self._block_left == math.inf:
+                return self._tracks[0].step(duration - start, self.input_speed, self.input_torque)
+            values = self._blend([track.step(length, track._speed, track._torque) for track in self._tracks])
+            self._after_piece(length)
+        return values
+
+    def _begin_step(self, duration: float, input_speed: float, input_torque: float) -> None:
+        """Check a one-step call's arguments and hold its inputs; refuses before anything changes."""
         require_finite("duration", duration)
         if duration < 0:
             raise InputError(f"duration must be >= 0 s, got {duration!r}")
@@ -850,12 +860,6 @@ class Engine:
             self._check_separation((float(input_speed),), float(input_torque))
         self._prepare_hold(input_speed, duration)
         self._hold_inputs(input_speed, input_torque)
-        for start, length in self._walk(duration):
-            if len(self._tracks) == 1 and self._block_left == math.inf:
-                return self._tracks[0].step(duration - start, self.input_speed, self.input_torque)
-            values = self._blend([track.step(length, track._speed, track._torque) for track in self._tracks])
-            self._after_piece(length)
-        return values
 
     def step_with_sums(self, duration: float, input_speed: float, input_torque: float) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step`, and the exact means over the step of the summed sun-mesh and ring-mesh forces (N).
@@ -871,14 +875,7 @@ class Engine:
         InputError
             As :meth:`step`; nothing changes then.
         """
-        require_finite("duration", duration)
-        if duration < 0:
-            raise InputError(f"duration must be >= 0 s, got {duration!r}")
-        if input_speed != self.input_speed or input_torque != self.input_torque:
-            _check_inputs(input_speed, input_torque)  # before _prepare_hold builds anything
-            self._check_separation((float(input_speed),), float(input_torque))
-        self._prepare_hold(input_speed, duration)
-        self._hold_inputs(input_speed, input_torque)
+        self._begin_step(duration, input_speed, input_torque)
         if duration == 0:
             results = [track.step_with_sums(0.0, track._speed, track._torque) for track in self._tracks]
             return self._blend([r[0] for r in results]), self._blend([r[1] for r in results])

@@ -26,11 +26,9 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .system_files import SSD_NAMESPACES, _pretty
+from .system_files import SSD_NAMESPACES, _pretty, osp_root
 
 __all__ = ["drivetrain_osp_structure", "drivetrain_ssd", "write_drivetrain_package", "typed_value"]
-
-_OSP_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 
 
 def typed_value(value) -> tuple[str, str]:
@@ -61,12 +59,7 @@ def drivetrain_osp_structure(
     variable_connections : iterable of (instance, output, instance, input)
         Single variables to connect.
     """
-    ET.register_namespace("", _OSP_NAMESPACE)
-    q = lambda tag: f"{{{_OSP_NAMESPACE}}}{tag}"  # noqa: E731
-    root = ET.Element(q("OspSystemStructure"), version="0.1")
-    ET.SubElement(root, q("StartTime")).text = "0.0"
-    ET.SubElement(root, q("BaseStepSize")).text = repr(step_size)
-    ET.SubElement(root, q("Algorithm")).text = "fixedStep"
+    root, q = osp_root(step_size)
     simulators = ET.SubElement(root, q("Simulators"))
     for name, source in sources.items():
         simulator = ET.SubElement(simulators, q("Simulator"), name=name, source=source, stepSize=repr(step_size))

@@ -44,7 +44,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from ..errors import InputError
-from .system_files import _pretty
+from .system_files import _pretty, osp_root
 from .variables import UNITS, VariableSpec
 
 __all__ = [
@@ -53,7 +53,6 @@ __all__ = [
 ]
 
 OSP_MD_NAMESPACE = "https://open-simulation-platform.com/OspModelDescription/1.0.0"
-_OSP_SS_NAMESPACE = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 _BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 # Top-level group elements in the order of the OSP-IS schema's VariableGroups sequence (those used here).
 _GROUP_ORDER = ("Generic", "Torque", "AngularVelocity", "AngularMechanicalPort")
@@ -250,12 +249,7 @@ def osp_group_structure(simulators: dict, connections, step_size: float, initial
     initial_values : dict, optional
         Simulator name -> {Real variable: value}.
     """
-    ET.register_namespace("", _OSP_SS_NAMESPACE)
-    q = lambda tag: f"{{{_OSP_SS_NAMESPACE}}}{tag}"  # noqa: E731
-    root = ET.Element(q("OspSystemStructure"), version="0.1")
-    ET.SubElement(root, q("StartTime")).text = "0.0"
-    ET.SubElement(root, q("BaseStepSize")).text = repr(step_size)
-    ET.SubElement(root, q("Algorithm")).text = "fixedStep"
+    root, q = osp_root(step_size)
     elements = ET.SubElement(root, q("Simulators"))
     for name, source in simulators.items():
         simulator = ET.SubElement(elements, q("Simulator"), name=name, source=str(source), stepSize=repr(step_size))

@@ -95,15 +95,21 @@ def osp_structure(
     return _osp_structure(coupling, planets, step_size, antialias, gearbox_source, sensor_source, frame_size)
 
 
-def _osp_structure(coupling, planets, step_size, antialias, gearbox_source=None, sensor_source=None, frame_size=1) -> bytes:
-    gearbox_source = gearbox_source or fmu_file_name("PlanetaryGearbox", frame_size)
-    sensor_source = sensor_source or fmu_file_name("RingSensor", frame_size)
+def osp_root(step_size: float):
+    """(root element, tag maker) of an OspSystemStructure at the fixed step ``step_size`` (s), starting at 0."""
     ET.register_namespace("", _OSP_NAMESPACE)
     q = lambda tag: f"{{{_OSP_NAMESPACE}}}{tag}"  # noqa: E731
     root = ET.Element(q("OspSystemStructure"), version="0.1")
     ET.SubElement(root, q("StartTime")).text = "0.0"
     ET.SubElement(root, q("BaseStepSize")).text = repr(step_size)
     ET.SubElement(root, q("Algorithm")).text = "fixedStep"
+    return root, q
+
+
+def _osp_structure(coupling, planets, step_size, antialias, gearbox_source=None, sensor_source=None, frame_size=1) -> bytes:
+    gearbox_source = gearbox_source or fmu_file_name("PlanetaryGearbox", frame_size)
+    sensor_source = sensor_source or fmu_file_name("RingSensor", frame_size)
+    root, q = osp_root(step_size)
     simulators = ET.SubElement(root, q("Simulators"))
     gearbox = ET.SubElement(simulators, q("Simulator"), name=GEARBOX, source=gearbox_source, stepSize=repr(step_size))
     values = ET.SubElement(gearbox, q("InitialValues"))

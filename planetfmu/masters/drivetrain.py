@@ -25,7 +25,7 @@ from ..fmi.osp import write_model_descriptions
 from ..fmi.variables import WINDOW_CODES, gearbox_variables, sensor_variables
 from .chain import parameters as parameter_starts
 from .drivetrain_record import DrivetrainWiring
-from .drivetrain_scenario import INSTANCES, MODELS, PORT_CONNECTIONS, DrivetrainScenario, flange_connections, vibration_connections
+from .drivetrain_scenario import INSTANCES, PORT_CONNECTIONS, DrivetrainScenario, flange_connections, vibration_connections
 
 __all__ = ["MASTERS", "DrivetrainSetup", "prepare", "write_system", "run"]
 

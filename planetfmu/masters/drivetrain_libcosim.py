@@ -17,10 +17,7 @@ message in its log.
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 import time as clock
-from pathlib import Path
 
 import numpy as np
 
@@ -113,21 +110,14 @@ class _Execution:
 
     def __init__(self, structure: bytes, wiring: DrivetrainWiring, *, buffer_size: int):
         from libcosimpy.CosimEnums import CosimVariableType
-        from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimManipulator import CosimManipulator
         from libcosimpy.CosimObserver import CosimObserver
 
+        from .libcosim_master import load_execution
+
         log_output_level(CosimLogLevel.WARNING)
-        private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
-        path = private / "OspSystemStructure.xml"
-        path.write_bytes(structure)
-        try:
-            self.execution = CosimExecution.from_osp_config_file(str(path))
-        except AssertionError as error:  # libcosimpy asserts instead of raising
-            raise FmuError(f"libcosim could not load the drivetrain: {error}") from None
-        finally:
-            shutil.rmtree(private, ignore_errors=True)
+        self.execution = load_execution(structure, "the drivetrain")
         self.observer = self.override = None
         self.wiring = wiring
         self._real = CosimVariableType.REAL

@@ -235,6 +235,30 @@ def _iter_frames(
         system.release()
 
 
+def load_execution(structure: bytes, what: str):
+    """A libcosim execution of the OSP system structure ``structure``, loaded from a private file.
+
+    The user's files next to the FMUs stay as written; ``what`` names the
+    system in the error.
+
+    Raises
+    ------
+    FmuError
+        If libcosim cannot load it.
+    """
+    from libcosimpy.CosimExecution import CosimExecution
+
+    private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
+    path = private / "OspSystemStructure.xml"
+    path.write_bytes(structure)
+    try:
+        return CosimExecution.from_osp_config_file(str(path))
+    except AssertionError as error:  # libcosimpy asserts instead of raising
+        raise FmuError(f"libcosim could not load {what}: {error}") from None
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
+
+
 class _System:
     """One libcosim execution of the chain: load, observe, drive the inputs, step, release.
 
@@ -258,19 +282,10 @@ class _System:
     def __init__(self, structure: bytes, gearbox_outputs, sensor_outputs, delay_variable: str, buffer_size: int,
                  speeds: np.ndarray, torques: np.ndarray, *, varying: bool):
         from libcosimpy.CosimEnums import CosimVariableType
-        from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimManipulator import CosimManipulator
         from libcosimpy.CosimObserver import CosimObserver
 
-        private = Path(tempfile.mkdtemp(prefix="planetfmu_osp_"))
-        path = private / "OspSystemStructure.xml"
-        path.write_bytes(structure)
-        try:
-            self.execution = CosimExecution.from_osp_config_file(str(path))
-        except AssertionError as error:  # libcosimpy asserts instead of raising
-            raise FmuError(f"libcosim could not load the system: {error}") from None
-        finally:
-            shutil.rmtree(private, ignore_errors=True)
+        self.execution = load_execution(structure, "the system")
         self.observer = self.override = None
         try:
             execution = self.execution
