@@ -68,7 +68,7 @@ def main() -> None:
             wall = time.perf_counter() - started
             figures[f"{master}_wall_s"] = wall
             figures[f"{master}_realtime_factor"] = args.duration / wall
-            figures[f"{master}_power_ratio"] = (data.get("steady") or {}).get("power_ratio")
+            figures[f"{master}_power_ratio_minus_1"] = (data.get("steady") or {}).get("power_ratio", 1.0) - 1
         timings: dict = {}
         restore = _timed_do_step(timings)
         try:
@@ -80,7 +80,7 @@ def main() -> None:
         for name in INSTANCES:
             figures[f"do_step_share_{name}"] = timings.get(name, 0.0) / wall
         figures["master_and_files_share"] = 1 - sum(timings.values()) / wall
-    print(json.dumps({key: round(value, 4) if isinstance(value, float) else value for key, value in figures.items()}))
+    print(json.dumps({key: float(f"{value:.4g}") if isinstance(value, float) else value for key, value in figures.items()}))
 
 
 if __name__ == "__main__":
