@@ -68,7 +68,8 @@ def main() -> None:
             wall = time.perf_counter() - started
             figures[f"{master}_wall_s"] = wall
             figures[f"{master}_realtime_factor"] = args.duration / wall
-            figures[f"{master}_power_ratio_minus_1"] = (data.get("steady") or {}).get("power_ratio", 1.0) - 1
+            ratio = (data.get("steady") or {}).get("power_ratio")
+            figures[f"{master}_power_ratio_minus_1"] = None if ratio is None else ratio - 1
         timings: dict = {}
         restore = _timed_do_step(timings)
         try:
