@@ -39,7 +39,7 @@ class RingSensor(slaves.RingSensorSlave, Fmi2Slave):
         self._frame_size = K = fmi.frame_size_from_resources(self.resources)
         base = fmi.gearset_from_resources(self.resources)
         self._specs = fmi.sensor_variables(base, K)
-        self._planet_angles = fmi.sensor_planet_angles(base)
+        self._planet_angles, self._pressure_angle = fmi.sensor_geometry(base)
         fmi.register(self, self._specs, pythonfmu)
         self._inputs = [f"v_{i}" for i in range(1, self.planets + 1)]
         self._mf_names = [f"mf_{i}" for i in range(1, self.planets + 1)]

@@ -36,7 +36,7 @@ class RingSensor(slaves.RingSensorSlave, Fmi3Slave):
         self._frame_size = K = fmi.frame_size_from_resources(self.resources)
         base = fmi.gearset_from_resources(self.resources)
         self._specs, variables = fmi3.slave_variables("RingSensor", base, K)
-        self._planet_angles = fmi.sensor_planet_angles(base)
+        self._planet_angles, self._pressure_angle = fmi.sensor_geometry(base)
         fmi3.register(self, variables, pythonfmu3)  # `time` included
         self._inputs = [f"v_{i}" for i in range(1, self.planets + 1)]
         self._mf_names = [f"mf_{i}" for i in range(1, self.planets + 1)]

@@ -42,7 +42,7 @@ _LAZY = {
     "Record": ".runs.record",
     "GearboxStream": ".runs.stream",
     **dict.fromkeys(
-        ["attenuation", "coupled_vibrations", "modulation_functions", "sensor_signal"], ".signals.sensor"
+        ["attenuation", "coupled_vibrations", "modulation_functions", "projections", "sensor_signal"], ".signals.sensor"
     ),
     **dict.fromkeys(["Line", "Spectrum", "amplitude_spectrum", "sideband_lines"], ".signals.spectrum"),
     "AntiAliasFilter": ".signals.acquisition",
@@ -81,6 +81,7 @@ __all__ = [
     "load_config",
     "modulation_functions",
     "natural_modes",
+    "projections",
     "sensor_signal",
     "sideband_lines",
     "simulate",

@@ -8,7 +8,7 @@
 
 from .checks import DEG, RPM, Problem
 from .faults import FAULT_KINDS, FAULT_MEMBERS, ToothFault
-from .gearset import WINDOWS, Body, Damping, Errors, GearSet, Geometry, Mesh, Operation, Sensor, standard_contact_ratio
+from .gearset import FRAMES, WINDOWS, Body, Damping, Errors, GearSet, Geometry, Mesh, Operation, Sensor, standard_contact_ratio
 from .schema import SCHEMA, gearset_from_dict, gearset_to_dict, load_config
 
 __all__ = [
@@ -28,6 +28,7 @@ __all__ = [
     "Sensor",
     "ToothFault",
     "WINDOWS",
+    "FRAMES",
     "gearset_from_dict",
     "gearset_to_dict",
     "load_config",

@@ -30,10 +30,12 @@ __all__ = [
     "Errors",
     "GearSet",
     "WINDOWS",
+    "FRAMES",
     "standard_contact_ratio",
 ]
 
 WINDOWS = ("distance", "hann")
+FRAMES = ("carrier", "fixed")  # what the transducer reads of each planet's vibration (Sensor.frame)
 
 
 @dataclass(frozen=True)
@@ -198,6 +200,11 @@ class Sensor:
         paper's Fig. 6.
     hann_alpha, hann_beta : float
         Parameters of the classic window (-), see :mod:`planetfmu.signals.sensor`.
+    frame : {"carrier", "fixed"}
+        "carrier" (the paper): the transducer reads each planet's vibration V_n
+        as it is; "fixed": a transducer on the housing with a radial axis at
+        ``angle`` reads V_n projected from planet n's ring-mesh line of action,
+        which turns with the carrier (docs/model.md, 'Sensor').
     """
 
     ring_radius: float = 0.186
@@ -206,6 +213,7 @@ class Sensor:
     window: str = "distance"
     hann_alpha: float = 1.0
     hann_beta: float = 1.0
+    frame: str = "carrier"
 
 
 @dataclass(frozen=True)
@@ -485,6 +493,8 @@ def _problems(gs: GearSet) -> list[Problem]:
     check_number("sensor.hann_alpha", s.hann_alpha, nonnegative=True)
     # beta > 1 would make the window negative where the planet is farthest.
     check_number("sensor.hann_beta", s.hann_beta, nonnegative=True, maximum=1.0)
+    if s.frame not in FRAMES:
+        problems.append(Problem("sensor.frame", f"must be one of {', '.join(FRAMES)}, got {s.frame!r}"))
     problems.extend(fault_problems(gs.faults, g))
     errors = gs.errors.planet_position
     if not isinstance(errors, tuple):

@@ -70,10 +70,12 @@ SCHEMA: dict[str, tuple[str, dict[str, tuple[str, float]]]] = {
             "window": ("window", 1),
             "hann_alpha": ("hann_alpha", 1.0),
             "hann_beta": ("hann_beta", 1.0),
+            "frame": ("frame", 1),
         },
     ),
 }
 _INTEGER_KEYS = {"planets", "sun_teeth", "planet_teeth", "ring_teeth"}
+_NAME_KEYS = {"window", "frame"}  # [sensor] keys whose value is a name, checked by the Sensor's rules
 
 
 def _flatten_sections(data: dict[str, Any], problems: list[str]) -> dict[str, dict[str, Any]]:
@@ -226,7 +228,7 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
                     problems.append(Problem(f"{section}.{key}", f"must be an integer, got {value!r}"))
                     continue
                 changes[field_name] = value
-            elif key == "window":
+            elif key in _NAME_KEYS:
                 changes[field_name] = value
             elif isinstance(value, (int, float)) and not isinstance(value, bool):
                 changes[field_name] = float(value) * factor
@@ -312,7 +314,7 @@ def gearset_to_dict(gs: GearSet) -> dict[str, Any]:
                 value = gs.equivalent_mass(attr)
             elif field_name == "contact_ratio":
                 value = gs.contact_ratio(attr)
-            if key in _INTEGER_KEYS or key == "window":
+            if key in _INTEGER_KEYS or key in _NAME_KEYS:
                 values[key] = value
             else:
                 values[key] = float(value) / factor

@@ -170,6 +170,7 @@ class RingSensorSlave:
     subclass sets, in ``__init__`` after registering its variables:
     ``_frame_size`` (K), ``_specs`` (the FMI 2 variable specs),
     ``_inputs`` (``v_1``..``v_N``) and ``_mf_names`` (``mf_1``..``mf_N``),
+    ``_planet_angles`` and ``_pressure_angle`` (:func:`.variables.sensor_geometry`)
     and ``_sensor = None``; and implements :meth:`_frame_inputs` and
     :meth:`_publish_frame` for K > 1.
     """
@@ -177,6 +178,7 @@ class RingSensorSlave:
     FMI = "fmi2"  # the FMI function prefix, for messages
     ERROR = None  # the tool's error status (Fmi2Status.error, Fmi3Status.error)
     _planet_angles = None  # psi_n (rad) of a build with planet position errors; None: equally spaced
+    _pressure_angle = None  # alpha (rad) of the build's gear set, for a fixed-frame transducer (frame = 1)
 
     def exit_initialization_mode(self):
         self._sensor = self._new_sensor(variables.parameter_values(self, self._specs))
@@ -239,8 +241,10 @@ class RingSensorSlave:
             angles, vibrations = self._frame_inputs()
             planets = self.planets if self._planet_angles is None else self._planet_angles
             mf = sensor.modulation_functions(angles, planets, self._sensor)  # (K, N)
-            self._publish_frame(sensor.sensor_signal(mf, vibrations, self._sensor), mf)  # signal (K,)
+            p = sensor.projections(angles, planets, self._sensor, self._pressure_angle)  # (K, N); None: carrier frame
+            self._publish_frame(sensor.sensor_signal(mf, vibrations, self._sensor, p), mf)  # signal (K,)
             return
         vibrations = [getattr(self, name) for name in self._inputs]
-        self.signal, mf = sensor.transducer_sample(self.carrier_angle, vibrations, self._sensor, self._planet_angles)
+        self.signal, mf = sensor.transducer_sample(
+            self.carrier_angle, vibrations, self._sensor, self._planet_angles, self._pressure_angle)
         self.__dict__.update(zip(self._mf_names, mf))

@@ -46,10 +46,12 @@ __all__ = [
     "gearset_from_parameters",
     "sensor_from_parameters",
     "sensor_planet_angles",
+    "sensor_geometry",
     "gearset_from_resources",
     "register",
     "GEARBOX_OUTPUTS",
     "WINDOW_CODES",
+    "FRAME_CODES",
     "UNITS",
     "DISPLAY_UNITS",
     "FmuDeclarations",
@@ -75,6 +77,7 @@ CONFIG_FILE = "planetfmu_config.json"  # in the FMU's resources: the build-time 
 FRAME_FILE = "planetfmu_frame_size.txt"  # in the FMU's resources: the build-time frame size K
 FRAME_CHANNELS = ("carrier_angle_frame",)  # gearbox frame outputs besides the engine channels
 WINDOW_CODES = {"distance": 0, "hann": 1}
+FRAME_CODES = {"carrier": 0, "fixed": 1}  # the RingSensor's `frame` parameter: Sensor.frame
 
 
 @dataclass(frozen=True)
@@ -452,6 +455,10 @@ def sensor_variables(gearset: GearSet, frame_size: int = 1) -> list[VariableSpec
         _real("hann_alpha", s.hann_alpha, "1", "hann window value at closest approach", **_NONNEGATIVE),
         _real("hann_beta", s.hann_beta, "1", "hann window depth: alpha*(1 - beta) at the farthest position",
               min=0.0, max=1.0),
+        _integer("frame", FRAME_CODES[s.frame],
+                 "what the transducer reads: 0 carrier (V_i as it is, the paper), 1 fixed (on the housing, radial "
+                 "axis at sensor_angle: V_i projected from planet i's ring-mesh line of action)",
+                 min=min(FRAME_CODES.values()), max=max(FRAME_CODES.values())),
     ]
     if K > 1:
         specs.insert(1, _integer("frame_size", K, "samples per communication step K, fixed at build", "local", "constant", min=1))
@@ -711,16 +718,27 @@ def sensor_planet_angles(base: GearSet) -> tuple[float, ...] | None:
     return None if base.errors.symmetric else base.planet_angles()
 
 
+def sensor_geometry(base: GearSet) -> tuple[tuple[float, ...] | None, float]:
+    """What the RingSensor takes from its build's gear set: :func:`sensor_planet_angles` and the pressure angle alpha (rad).
+
+    alpha sets the direction of each planet's ring-mesh line of action, which
+    a fixed-frame transducer (``frame`` 1) projects on its axis.
+    """
+    return sensor_planet_angles(base), base.geometry.pressure_angle
+
+
 def sensor_from_parameters(values: Mapping[str, Any]) -> Sensor:
     """The transducer described by RingSensor parameter ``values`` (SI).
 
     Raises
     ------
     ConfigError
-        If the radii or window break a rule (checked as part of a gear set).
+        If the radii, window or frame break a rule (checked as part of a gear set).
     """
     codes = {code: name for name, code in WINDOW_CODES.items()}
     window = codes.get(int(values["window"]), f"code {values['window']}")
+    frames = {code: name for name, code in FRAME_CODES.items()}
+    frame = frames.get(int(values["frame"]), f"code {values['frame']}")
     sensor = Sensor(
         ring_radius=float(values["ring_radius"]),
         carrier_radius=float(values["carrier_radius"]),
@@ -728,6 +746,7 @@ def sensor_from_parameters(values: Mapping[str, Any]) -> Sensor:
         window=window,
         hann_alpha=float(values["hann_alpha"]),
         hann_beta=float(values["hann_beta"]),
+        frame=frame,
     )
     _validated(lambda: GearSet(sensor=sensor))  # validates the sensor's rules
     return sensor

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import GearSet
-from ..fmi.variables import WINDOW_CODES, gearbox_variables, sensor_variables
+from ..fmi.variables import FRAME_CODES, WINDOW_CODES, gearbox_variables, sensor_variables
 from ..runs.batch import DEFAULT_SAMPLE_RATE, prepare_run, sample_progress
 from ..runs.inputs import InputSchedule
 from ..runs.record import Record
@@ -47,7 +47,7 @@ class ChainRun:
     speeds, torques : ndarray (total,)
         The schedule sampled at every record instant k/fs (rad/s, N*m).
     gearbox_parameters, sensor_parameters : dict
-        Parameter values by variable name: the gear set's, ``antialias`` and the window code.
+        Parameter values by variable name: the gear set's, ``antialias`` and the window and frame codes.
     coupling : str
         How the sensor is wired (:func:`planetfmu.signals.sensor.sensor_connections`).
     chunk_samples : int
@@ -99,6 +99,7 @@ def prepare_chain(
     gearbox["antialias"] = bool(antialias)
     sensor = parameters(sensor_variables(gearset, K))
     sensor["window"] = WINDOW_CODES[gearset.sensor.window]
+    sensor["frame"] = FRAME_CODES[gearset.sensor.frame]
     return ChainRun(K, K / fs if H is None else H, fs, total, speeds, torques, gearbox, sensor, coupling, chunk_samples)
 
 

@@ -22,7 +22,7 @@ from ..fmi.build_drivetrain import build_drivetrain_fmus
 from ..fmi.drivetrain_files import drivetrain_osp_structure, drivetrain_ssd, write_drivetrain_package
 from ..fmi.drivetrain_variables import drivetrain_variables
 from ..fmi.osp import write_model_descriptions
-from ..fmi.variables import WINDOW_CODES, gearbox_variables, sensor_variables
+from ..fmi.variables import FRAME_CODES, WINDOW_CODES, gearbox_variables, sensor_variables
 from .chain import parameters as parameter_starts
 from .drivetrain_record import DrivetrainWiring
 from .drivetrain_scenario import INSTANCES, MODELS, PORT_CONNECTIONS, DrivetrainScenario, flange_connections, vibration_connections
@@ -80,6 +80,7 @@ def prepare(gearset: GearSet, scenario: DrivetrainScenario, fmu_dir=DEFAULT_FMU_
     params = {name: parameter_starts(specs[name]) for name in INSTANCES}
     params["gearbox"]["antialias"] = bool(scenario.antialias)
     params["sensor"]["window"] = WINDOW_CODES[gearset.sensor.window]
+    params["sensor"]["frame"] = FRAME_CODES[gearset.sensor.frame]
     params["motor"]["initial_speed"] = 0.0
     params["load"].update(initial_speed=0.0, torque_law=_FAN_LAW, fan_coefficient=scenario.fan_coefficient(gearset))
     inputs = {

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..config import GearSet
 from ..dynamics.kinematics import Kinematics, kinematics
-from ..signals.sensor import COUPLINGS, attenuation, coupled_vibrations, sensor_signal
+from ..signals.sensor import COUPLINGS, attenuation, coupled_vibrations, projections, sensor_signal
 from ..signals.spectrum import Spectrum, amplitude_spectrum, sideband_lines
 
 __all__ = [
@@ -120,9 +120,10 @@ def analyse(gearset: GearSet, *, sample_rate: float, revolutions: float, progres
     kin = kinematics(gearset)
     base = runner(gearset, revolutions=revolutions, sample_rate=sample_rate, coupling="paper", progress=progress)
     records, spectra, lines, reference = {}, {}, {}, {}
+    p = _projections(gearset, base.carrier_angle)
     for coupling in COUPLINGS:
         vibrations = coupled_vibrations(coupling, base.ring_acc_y, base.v)
-        records[coupling] = replace(base, signal=sensor_signal(base.mf, vibrations, gearset.sensor))
+        records[coupling] = replace(base, signal=sensor_signal(base.mf, vibrations, gearset.sensor, p))
         spectra[coupling] = amplitude_spectrum(records[coupling].signal, sample_rate, kin.carrier_frequency_hz)
         found = sideband_lines(
             spectra[coupling],
@@ -136,6 +137,11 @@ def analyse(gearset: GearSet, *, sample_rate: float, revolutions: float, progres
         lines[coupling] = {(line.harmonic, line.order): line for line in found}
         reference[coupling] = max(line.amplitude for line in found)
     return PaperAnalysis(gearset, kin, float(sample_rate), float(revolutions), records, spectra, lines, reference, source)
+
+
+def _projections(gearset: GearSet, carrier_angle):
+    """p_n of ``gearset``'s transducer at ``carrier_angle`` (rad), None in the carrier frame."""
+    return projections(carrier_angle, gearset.planet_angles(), gearset.sensor, gearset.geometry.pressure_angle)
 
 
 def level_db(amplitude: float, reference: float) -> float:
@@ -229,11 +235,12 @@ def radius_factor(gearset: GearSet, share: float) -> float:
 
 
 def contributions(analysis: PaperAnalysis, coupling: str = "paper") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """V_i, MF_i and (R_r - R_c)*MF_i*V_i over the first revolution (m/s^2, 1/m, m/s^2), each (K, N)."""
+    """V_i, MF_i and (R_r - R_c)*MF_i*V_i (times p_i for a fixed-frame transducer) over the first revolution (m/s^2, 1/m, m/s^2), each (K, N)."""
     rec, rev, sensor = analysis.records[coupling], analysis.one_revolution, analysis.gearset.sensor
     v = coupled_vibrations(coupling, rec.ring_acc_y, rec.v)[rev]
     mf = rec.mf[rev]
-    return v, mf, (sensor.ring_radius - sensor.carrier_radius) * mf * v
+    p = _projections(analysis.gearset, rec.carrier_angle[rev])
+    return v, mf, (sensor.ring_radius - sensor.carrier_radius) * mf * v * (1.0 if p is None else p)
 
 
 def mode_family(harmonic: int, sun_teeth: int, planets: int) -> str:

@@ -32,7 +32,7 @@ from .record import Record
 from ..errors import InputError
 from .inputs import InputSchedule
 from ..dynamics.kinematics import carrier_speed, kinematics
-from ..signals.sensor import COUPLINGS, coupled_vibrations, modulation_functions, sensor_signal
+from ..signals.sensor import COUPLINGS, coupled_vibrations, modulation_functions, projections, sensor_signal
 
 __all__ = [
     "simulate",
@@ -211,9 +211,10 @@ def iter_simulation(
 
 def _record(gearset, coupling, first, count, sample_rate, angles, values, speed, torque, fixed=None) -> Record:
     layout = ChannelLayout(gearset.geometry.planets)
-    mf = modulation_functions(angles, gearset.planet_angles(), gearset.sensor)
+    planets, sensor = gearset.planet_angles(), gearset.sensor
+    mf = modulation_functions(angles, planets, sensor)
     vibrations = coupled_vibrations(coupling, values[:, layout.ring_acc_y], values[:, layout.v])
-    signal = sensor_signal(mf, vibrations, gearset.sensor)
+    signal = sensor_signal(mf, vibrations, sensor, projections(angles, planets, sensor, gearset.geometry.pressure_angle))
     time = (first + np.arange(count)) / sample_rate
     return Record.from_channels(time, angles, values, mf, signal, speed, torque, fixed=fixed)
 

@@ -18,6 +18,7 @@ _LAZY = {
     "attenuation": ".sensor",
     "coupled_vibrations": ".sensor",
     "modulation_functions": ".sensor",
+    "projections": ".sensor",
     "sensor_signal": ".sensor",
     "Line": ".spectrum",
     "Spectrum": ".spectrum",

@@ -25,6 +25,19 @@ alpha at closest approach and alpha*(1 - beta) farthest; alpha = beta = 1 is
 the Hann window that vanishes when the planet is farthest.  Its MF is
 w_n/(R_r - R_c) so that both windows enter eq. (3) alike.
 
+Frames: with ``frame = "carrier"`` (the paper) the transducer reads V_n as it
+is.  With ``frame = "fixed"`` it sits on the housing and measures along its
+radial axis at theta_s; planet n's ring-mesh force acts on the ring along
+the line of action, which turns with the carrier.  A compressive force pushes
+the ring along the fixed-frame angle theta_c + psi_n + alpha - pi/2 (minus
+the ring part (-sin psi_r, cos psi_r) of the deflection gradient of
+planetfmu.dynamics.model, psi_r = psi_n + alpha), so the transducer reads
+V_n times the cosine between that direction and its axis:
+
+    p_n = cos(theta_c + psi_n + alpha - pi/2 - theta_s) = sin(theta_c + psi_n - theta_s + alpha)
+
+    signal = (R_r - R_c) * sum_n MF_n * p_n * V_n        (frame = "fixed")
+
 Couplings: ``paper`` uses the ring's y acceleration in the carrier frame for
 every V_n, as the paper did; ``per-planet`` uses V_n = v_n, planet n's own
 ring-mesh vibration.  :func:`coupling_sources` is the one definition of a
@@ -48,6 +61,7 @@ from .couplings import COUPLINGS, coupling_sources, sensor_connections
 __all__ = [
     "COUPLINGS",
     "modulation_functions",
+    "projections",
     "attenuation",
     "sensor_signal",
     "coupling_sources",
@@ -77,6 +91,11 @@ def _modulation(delta, sensor: Sensor, xp):
     if sensor.window == "hann":
         return sensor.hann_alpha * (1 - sensor.hann_beta * (1 - xp.cos(delta)) / 2) / (rr - rc)
     raise ValueError(f"sensor.window must be 'distance' or 'hann', got {sensor.window!r}")
+
+
+def _projection(delta, pressure_angle, xp):
+    """p_n at relative angle(s) ``delta`` = theta_c + psi_n - theta_s (rad): sin(delta + alpha) (-)."""
+    return xp.sin(delta + pressure_angle)
 
 
 def _phases(planets) -> tuple[float, ...]:
@@ -111,6 +130,49 @@ def modulation_functions(carrier_angle, planets, sensor: Sensor) -> np.ndarray:
     """
     delta = np.asarray(carrier_angle, dtype=float)[..., None] + np.array(_phases(planets)) - sensor.angle
     return _modulation(delta, sensor, np)
+
+
+def projections(carrier_angle, planets, sensor: Sensor, pressure_angle: float) -> np.ndarray | None:
+    """What a fixed-frame transducer reads of each planet's vibration: p_n (-), or None in the carrier frame.
+
+    p_n = sin(theta_c + psi_n - theta_s + alpha), the cosine between the
+    direction in which planet n's compressive ring-mesh force pushes the ring
+    (fixed-frame angle theta_c + psi_n + alpha - pi/2) and the transducer's
+    radial axis at theta_s (docs/model.md, 'Sensor').
+
+    Parameters
+    ----------
+    carrier_angle : array_like
+        theta_c in the fixed frame (rad).
+    planets : int or sequence of float
+        N (equally spaced) or each planet's psi_n (rad), as for
+        :func:`modulation_functions`.
+    sensor : Sensor
+        Its ``frame`` and ``angle`` theta_s (rad).
+    pressure_angle : float
+        alpha (rad), the gear set's ``geometry.pressure_angle``.
+
+    Returns
+    -------
+    ndarray, shape ``carrier_angle.shape + (N,)``, or None for ``frame = "carrier"``
+
+    Raises
+    ------
+    ValueError
+        If ``sensor.frame`` is neither "carrier" nor "fixed".
+    """
+    if _reads_fixed_frame(sensor):
+        delta = np.asarray(carrier_angle, dtype=float)[..., None] + np.array(_phases(planets)) - sensor.angle
+        return _projection(delta, pressure_angle, np)
+    return None
+
+
+def _reads_fixed_frame(sensor: Sensor) -> bool:
+    if sensor.frame == "fixed":
+        return True
+    if sensor.frame == "carrier":
+        return False
+    raise ValueError(f"sensor.frame must be 'carrier' or 'fixed', got {sensor.frame!r}")
 
 
 def attenuation(sensor: Sensor) -> float:
@@ -161,7 +223,7 @@ def coupled_vibrations(coupling: str, ring_acc_y, planet_vibrations) -> np.ndarr
     return np.stack([channels[name] for name in coupling_sources(coupling, layout.planets)], axis=-1)
 
 
-def sensor_signal(modulation, vibrations, sensor: Sensor) -> np.ndarray:
+def sensor_signal(modulation, vibrations, sensor: Sensor, projection=None) -> np.ndarray:
     """Eq. (3) scaled by (R_r - R_c): the transducer's acceleration (m/s^2).
 
     Parameters
@@ -171,17 +233,31 @@ def sensor_signal(modulation, vibrations, sensor: Sensor) -> np.ndarray:
     vibrations : array_like, shape (K, N)
         V_n (m/s^2), from :func:`coupled_vibrations`.
     sensor : Sensor
+    projection : array_like, shape (K, N), optional
+        p_n from :func:`projections`; required for ``sensor.frame = "fixed"``,
+        not used in the carrier frame.
 
     Returns
     -------
     ndarray, shape (K,)
+
+    Raises
+    ------
+    ValueError
+        If ``sensor.frame`` is "fixed" and no ``projection`` is given, or
+        neither "carrier" nor "fixed".
     """
-    return (sensor.ring_radius - sensor.carrier_radius) * np.sum(
-        np.asarray(modulation) * np.asarray(vibrations), axis=-1
-    )
+    weights = np.asarray(modulation)
+    if _reads_fixed_frame(sensor):
+        if projection is None:
+            raise ValueError("sensor.frame = 'fixed' needs each planet's projection p_n (signals.sensor.projections)")
+        weights = weights * np.asarray(projection)
+    return (sensor.ring_radius - sensor.carrier_radius) * np.sum(weights * np.asarray(vibrations), axis=-1)
 
 
-def transducer_sample(carrier_angle: float, vibrations, sensor: Sensor, planet_angles=None) -> tuple[float, list[float]]:
+def transducer_sample(
+    carrier_angle: float, vibrations, sensor: Sensor, planet_angles=None, pressure_angle: float | None = None,
+) -> tuple[float, list[float]]:
     """Signal (m/s^2) and every planet's MF (1/m) at one instant.
 
     :func:`modulation_functions` and :func:`sensor_signal` for one carrier
@@ -197,6 +273,8 @@ def transducer_sample(carrier_angle: float, vibrations, sensor: Sensor, planet_a
     sensor : Sensor
     planet_angles : sequence of float, optional
         psi_n of each planet (rad); default equally spaced.
+    pressure_angle : float, optional
+        alpha (rad); required for ``sensor.frame = "fixed"`` (:func:`projections`).
 
     Returns
     -------
@@ -206,12 +284,19 @@ def transducer_sample(carrier_angle: float, vibrations, sensor: Sensor, planet_a
     Raises
     ------
     ValueError
-        If ``sensor.window`` is neither "distance" nor "hann".
+        If ``sensor.window`` is neither "distance" nor "hann", ``sensor.frame``
+        neither "carrier" nor "fixed", or "fixed" without ``pressure_angle``.
     """
     angle = sensor.angle
     phases = _planet_phases(len(vibrations)) if planet_angles is None else planet_angles
     mf = [_modulation(carrier_angle + psi - angle, sensor, math) for psi in phases]
-    signal = (sensor.ring_radius - sensor.carrier_radius) * math.fsum(m * v for m, v in zip(mf, vibrations))
+    if _reads_fixed_frame(sensor):
+        if pressure_angle is None:
+            raise ValueError("sensor.frame = 'fixed' needs the gear set's pressure angle")
+        weights = [m * _projection(carrier_angle + psi - angle, pressure_angle, math) for m, psi in zip(mf, phases)]
+    else:
+        weights = mf
+    signal = (sensor.ring_radius - sensor.carrier_radius) * math.fsum(m * v for m, v in zip(weights, vibrations))
     return signal, mf
 
 
