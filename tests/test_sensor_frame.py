@@ -224,3 +224,127 @@ def test_per_planet_lines_change_by_the_single_planet_coefficients(spectra, k, o
         ratio = _line(spectra["fixed", "per-planet"], k, m) / _line(spectra["carrier", "per-planet"], k, m)
         assert ratio == pytest.approx(abs(SINGLE_FIXED[m]) / abs(SINGLE_CARRIER[m]), rel=2e-3), m
     assert _line(spectra["fixed", "per-planet"], k, orders[0]) > 1.05 * _line(spectra["carrier", "per-planet"], k, orders[0])
+
+
+# --- the RingSensor FMUs --------------------------------------------------------------------------------------
+
+# A transducer off the paper's position, a pressure angle off Table 1 (the FMU takes it from its build) and
+# planet position errors (the FMU's planet angles come from its build too).
+BUILD = dataclasses.replace(
+    fixed(GEARSET, angle=1.1),
+    geometry=dataclasses.replace(GEARSET.geometry, pressure_angle=math.radians(22.5)),
+    errors=dataclasses.replace(GEARSET.errors, planet_position=(0.0, math.radians(0.3), 0.0, math.radians(-0.2))),
+)
+FRAME_K = 5
+
+
+@pytest.fixture(scope="module")
+def sensor_fmus(tmp_path_factory):
+    pytest.importorskip("fmpy")
+    pytest.importorskip("pythonfmu3")
+    from planetfmu.fmi.build import build_fmus
+    from planetfmu.fmi.build_fmi3 import build_fmus_fmi3
+
+    out = tmp_path_factory.mktemp("sensor_frame_fmus")
+    for K in (1, FRAME_K):
+        build_fmus(BUILD, out, frame_size=K)
+        build_fmus_fmi3(BUILD, out, frame_size=K)
+    return out
+
+
+@pytest.fixture(scope="module")
+def build_record():
+    return pf.simulate(BUILD, duration=4e-3, coupling="per-planet")
+
+
+def _run_sensor(path, fmi: int, K: int, record, parameters=None) -> np.ndarray:
+    """The sensor FMU's signal for the record's carrier angle and v_n, K samples per step (m/s^2)."""
+    from planetfmu.masters.fmi3_master import Fmu3Instance
+    from planetfmu.masters.fmu_instance import FmuInstance
+
+    instance = (FmuInstance if fmi == 2 else Fmu3Instance)(path, "sensor")
+    steps = record.time.size // K
+    out = []
+    try:
+        instance.initialise(parameters or {})
+        for j in range(steps):
+            rows = slice(j * K, (j + 1) * K)
+            values = {"carrier_angle": record.carrier_angle[rows], **{f"v_{n + 1}": record.v[rows, n] for n in range(N)}}
+            if fmi == 2:
+                values = ({name: float(v[0]) for name, v in values.items()} if K == 1 else
+                          {f"{name}[{k + 1}]": float(v[k]) for name, v in values.items() for k in range(K)})
+                instance.set(values)
+                instance.call(instance.fmu.doStep, j * 2e-5 * K, 2e-5 * K)
+                names = ["signal"] if K == 1 else [f"signal[{k}]" for k in range(1, K + 1)]
+                out += instance.fmu.getReal(instance.refs(names))
+            else:
+                instance.set(values if K > 1 else {name: float(v[0]) for name, v in values.items()})
+                instance.call(instance.fmu.doStep, j * 2e-5 * K, 2e-5 * K)
+                out += instance.get_float64(["signal"]).tolist()
+    finally:
+        instance.close()
+    return np.array(out)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("K", [1, FRAME_K])
+def test_sensor_fmu_equals_the_library(sensor_fmus, build_record, fmi, K):
+    from planetfmu.fmi.variables import fmu_file_name
+
+    signal = _run_sensor(sensor_fmus / fmu_file_name("RingSensor", K, fmi_version=fmi), fmi, K, build_record)
+    expected = build_record.signal[: signal.size]
+    assert signal.size == expected.size > 100
+    error = np.max(np.abs(signal - expected)) / np.sqrt(np.mean(expected**2))
+    assert error < 1e-12
+    # The build's geometry matters: the default pressure angle would give another signal.
+    other = fixed(GEARSET, angle=1.1)
+    p = projections(build_record.carrier_angle, BUILD.planet_angles(), other.sensor, ALPHA)
+    wrong = sensor_signal(build_record.mf, build_record.v, other.sensor, p)[: signal.size]
+    assert np.max(np.abs(signal - wrong)) > 1e-3 * np.sqrt(np.mean(expected**2))
+
+
+def test_frame_parameter_is_declared_and_validated_by_fmpy(sensor_fmus):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    for name in ("RingSensor.fmu", f"RingSensor_K{FRAME_K}.fmu"):
+        assert validate_fmu(str(sensor_fmus / name)) == [], name
+        frame = {v.name: v for v in read_model_description(str(sensor_fmus / name)).modelVariables}["frame"]
+        assert (frame.type, frame.causality, frame.variability) == ("Integer", "parameter", "fixed")
+        assert (frame.min, frame.max, frame.start) == ("0", "1", "1")
+    frame = {v.name: v for v in read_model_description(str(sensor_fmus / "RingSensor_fmi3.fmu")).modelVariables}["frame"]
+    assert (frame.causality, frame.min, frame.max, frame.start) == ("parameter", "0", "1", "1")
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_bad_frame_code_fails_initialisation_with_its_message(sensor_fmus, fmi):
+    from planetfmu.errors import FmuError
+    from planetfmu.fmi.variables import fmu_file_name
+    from planetfmu.masters.fmi3_master import Fmu3Instance
+    from planetfmu.masters.fmu_instance import FmuInstance
+
+    instance = (FmuInstance if fmi == 2 else Fmu3Instance)(sensor_fmus / fmu_file_name("RingSensor", 1, fmi_version=fmi), "bad")
+    try:
+        with pytest.raises(FmuError, match="frame must be one of carrier, fixed, got 'code 2'"):
+            instance.initialise({"frame": 2})
+    finally:
+        instance.close()
+    # The process and the FMU go on: a new instance of the same build runs.
+    record = pf.simulate(BUILD, duration=2e-4, coupling="per-planet")
+    signal = _run_sensor(sensor_fmus / fmu_file_name("RingSensor", 1, fmi_version=fmi), fmi, 1, record)
+    np.testing.assert_allclose(signal, record.signal, rtol=1e-12, atol=1e-12 * np.abs(record.signal).max())
+
+
+def test_masters_pass_the_frame_code(sensor_fmus):
+    from planetfmu.masters import cosimulate
+    from planetfmu.masters.chain import prepare_chain
+
+    assert prepare_chain(BUILD, duration=1e-3).sensor_parameters["frame"] == 1
+    assert prepare_chain(GEARSET, duration=1e-3).sensor_parameters["frame"] == 0
+    options = dict(duration=4e-3, coupling="per-planet", antialias=False)
+    chain = cosimulate(BUILD, fmu_dir=sensor_fmus, **options)
+    library = pf.simulate(BUILD, **options)
+    rms = np.sqrt(np.mean(library.signal**2))
+    assert np.sqrt(np.mean((chain.signal - library.signal) ** 2)) < 1e-9 * rms  # the chain's usual agreement
+    frames = cosimulate(BUILD, fmu_dir=sensor_fmus, frame_size=FRAME_K, step=FRAME_K * 2e-5, **options)
+    assert np.sqrt(np.mean((frames.signal - library.signal) ** 2)) < 1e-9 * rms
