@@ -27,6 +27,7 @@ FIGURES = [
     "fig12_signal.png",
     "fig14_spectrum.png",
     "fig15_zoom.png",
+    "fig16_frames.png",
 ]
 # 0.74 s.  The record holds 37200 samples, 0.39 short of 8 revolutions, so the
 # spectrum analyses the 7 whole ones; its leakage floor is then -84 dB (with
@@ -311,3 +312,31 @@ def test_table3_values_are_the_spectrum_amplitudes(paper_run, table):
         shown = [c.strip() for c in cells.strip("|").split("|")]
         assert float(shown[3]) == pytest.approx(float(row["paper_coupling_amplitude"]), rel=6e-3)
         assert float(shown[4]) == pytest.approx(float(row["paper_coupling_level_db"]), abs=0.051)
+
+
+def test_fig16_shows_the_one_sided_ring_shift_and_the_two_frames_of_the_signal(paper_run):
+    # Ring: Parker's whirl rule moves l = 1 (backward) to f - f_c and l = 3 (forward) to f + f_c with
+    # ((f +/- f_c)/f)^2 (docs/model.md, 'Fixed-frame acceleration').  Signal (paper coupling): the sum over
+    # planets keeps the orders m = 0 mod N in both frames, and the mesh line falls to b_1 sin(alpha) / b_0
+    # of eq. (2)'s Fourier coefficients (docs/model.md, 'Sensor'; tests/test_sensor_frame.py).
+    _, result = paper_run
+    plot = result["plots"]["fig16_frames.png"]
+    analysis = result["analysis"]
+    fc, f_mesh = analysis.kin.carrier_frequency_hz, analysis.kin.mesh_frequency_hz
+
+    def at(curve, frequency):
+        return float(curve.y[np.argmin(np.abs(curve.x - frequency))])
+
+    theta = 2 * math.pi * np.arange(4096) / 4096
+    b = np.abs(np.fft.rfft(eq2(theta + math.pi / 2))) / 4096  # eq. (2) about the transducer
+    for l, sign in ((1, -1), (3, 1)):
+        f = l * f_mesh
+        assert plot.markers[f"f - f_c, {l}"] == pytest.approx(f - fc) and plot.markers[f"f + f_c, {l}"] == pytest.approx(f + fc)
+        carrier, fixed = plot.curves[f"ring carrier, {l}"], plot.curves[f"ring fixed, {l}"]
+        assert at(fixed, f + sign * fc) / at(carrier, f) == pytest.approx(((f + sign * fc) / f) ** 2, rel=2e-3)
+        assert at(fixed, f) < 1e-3 * at(carrier, f) and at(fixed, f - sign * fc) < 1e-3 * at(carrier, f)
+        carrier, fixed = plot.curves[f"signal carrier, {l}"], plot.curves[f"signal fixed, {l}"]
+        assert at(fixed, f) / at(carrier, f) == pytest.approx(b[1] * math.sin(math.radians(20)) / b[0], rel=2e-3)
+        for m in (-1, 1):
+            assert at(fixed, f + m * fc) < 1e-4 * at(fixed, f)  # the sides cancel in the planets' sum
+        assert at(fixed, f + 4 * fc) > 0.3 * at(carrier, f + 4 * fc)  # the planet-pass sidebands stay

@@ -30,6 +30,10 @@ __all__ = [
     "RC_FACTORS",
     "RC_COLOURS",
     "PaperAnalysis",
+    "FrameComparison",
+    "FRAME_HARMONICS",
+    "frame_comparison",
+    "whirl_sign",
     "Table3Row",
     "Attenuation",
     "HarmonicRow",
@@ -55,6 +59,7 @@ TABLE_HARMONICS = (2, 3)  # the harmonics of Graja et al., Table 3
 ORDERS = 12  # largest |m| analysed (Table 3 goes to +/-12 f_c)
 RC_FACTORS = (1.0, 1.1, 1.2, 1.3)  # Graja et al., Table 2: R_c, 1.1 R_c, 1.2 R_c, 1.3 R_c ...
 RC_COLOURS = ("red", "blue", "magenta", "black")  # ... drawn in these colours (Table 2, Fig. 7)
+FRAME_HARMONICS = (1, 3)  # mesh harmonics of the frame comparison: one backward, one forward whirl for Table 1
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,6 +86,8 @@ class PaperAnalysis:
         Coupling -> amplitude of its strongest line (m/s^2), the 0 dB of the levels.
     source : str
         What produced the record, for the report.
+    frames : FrameComparison or None
+        The same run seen in the carrier and in the fixed frame (:func:`frame_comparison`).
     """
 
     gearset: GearSet
@@ -92,6 +99,7 @@ class PaperAnalysis:
     lines: dict
     reference: dict
     source: str
+    frames: "FrameComparison | None" = None
 
     @property
     def one_revolution(self) -> np.ndarray:
@@ -136,7 +144,57 @@ def analyse(gearset: GearSet, *, sample_rate: float, revolutions: float, progres
         )
         lines[coupling] = {(line.harmonic, line.order): line for line in found}
         reference[coupling] = max(line.amplitude for line in found)
-    return PaperAnalysis(gearset, kin, float(sample_rate), float(revolutions), records, spectra, lines, reference, source)
+    analysis = PaperAnalysis(gearset, kin, float(sample_rate), float(revolutions), records, spectra, lines, reference,
+                             source)
+    return replace(analysis, frames=frame_comparison(analysis))
+
+
+@dataclass(frozen=True, eq=False)
+class FrameComparison:
+    """One run in the carrier frame and in the fixed frame (docs/model.md, 'Fixed-frame acceleration', 'Sensor').
+
+    Attributes
+    ----------
+    ring : dict
+        ``"carrier"`` -> Spectrum of ``ring_acc_y``, ``"fixed"`` -> Spectrum of ``ring_acc_fixed_x`` (m/s^2).
+    signal : dict
+        (frame, coupling) -> Spectrum of the transducer signal with ``Sensor.frame`` = frame (m/s^2).
+    whirl : dict
+        Mesh harmonic l of :data:`FRAME_HARMONICS` -> +1 (forward whirl) or -1 (backward), :func:`whirl_sign`.
+    """
+
+    ring: dict
+    signal: dict
+    whirl: dict
+
+
+def whirl_sign(harmonic: int, sun_teeth: int, planets: int) -> int:
+    """+1 if mesh harmonic l whirls the ring forward ((l Zs - 1)/N an integer), -1 if backward, 0 otherwise (Parker 2000)."""
+    if (harmonic * sun_teeth - 1) % planets == 0:
+        return 1
+    if (harmonic * sun_teeth + 1) % planets == 0:
+        return -1
+    return 0
+
+
+def frame_comparison(analysis: PaperAnalysis) -> FrameComparison:
+    """The spectra of the ring's acceleration and of the signal of both couplings in both frames, from one record.
+
+    The sensor has no dynamics, so the fixed-frame signal is eq. (3) with the
+    projection p_n recomputed from the same record.
+    """
+    gearset, base = analysis.gearset, analysis.records["paper"]
+    fs, fc = analysis.sample_rate, analysis.kin.carrier_frequency_hz
+    ring = {"carrier": amplitude_spectrum(base.ring_acc_y, fs, fc), "fixed": amplitude_spectrum(base.ring_acc_fixed_x, fs, fc)}
+    signal = {}
+    for frame in ("carrier", "fixed"):
+        frame_set = replace(gearset, sensor=replace(gearset.sensor, frame=frame))
+        p = _projections(frame_set, base.carrier_angle)
+        for coupling in COUPLINGS:
+            vibrations = coupled_vibrations(coupling, base.ring_acc_y, base.v)
+            signal[frame, coupling] = amplitude_spectrum(sensor_signal(base.mf, vibrations, frame_set.sensor, p), fs, fc)
+    g = gearset.geometry
+    return FrameComparison(ring, signal, {l: whirl_sign(l, g.sun_teeth, g.planets) for l in FRAME_HARMONICS})
 
 
 def _projections(gearset: GearSet, carrier_angle):

@@ -1,4 +1,4 @@
-"""The paper's figures 2, 5, 7 and 9-15 from a :class:`~.analysis.PaperAnalysis`.
+"""The paper's figures 2, 5, 7 and 9-15 (and Fig. 16, carrier and fixed frame, beyond the paper) from a :class:`~.analysis.PaperAnalysis`.
 
 Each ``figNN_*`` function returns a :class:`PaperFigure`: the matplotlib
 figure (the object-oriented Figure API, rendered through Agg; no pyplot
@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from ..dynamics.mesh_schedule import MeshSchedule
 from ..signals.sensor import COUPLINGS, attenuation, modulation_functions
-from .analysis import PAPER_TABLE3, RC_COLOURS, PaperAnalysis, attenuations, contributions
+from .analysis import FRAME_HARMONICS, PAPER_TABLE3, RC_COLOURS, PaperAnalysis, attenuations, contributions
 
 __all__ = ["DPI", "ANGLE", "Curve", "PaperFigure", "FIGURES", "draw_all"] + [
     "fig02_mesh_stiffness",
@@ -28,6 +28,7 @@ __all__ = ["DPI", "ANGLE", "Curve", "PaperFigure", "FIGURES", "draw_all"] + [
     "fig12_signal",
     "fig14_spectrum",
     "fig15_zoom",
+    "fig16_frames",
 ]
 
 DPI = 120
@@ -261,6 +262,47 @@ def fig15_zoom(analysis: PaperAnalysis) -> PaperFigure:
     return PaperFigure("fig15_zoom.png", fig, curves, {"paper's Table 3": table3})
 
 
+def fig16_frames(analysis: PaperAnalysis) -> PaperFigure:
+    """Beyond the paper: the spectrum near mesh harmonics 1 and 3 in the carrier frame and in the fixed frame.
+
+    Top row: the ring's ``ring_acc_y`` (carrier frame) and ``ring_acc_fixed_x``
+    (fixed frame), curves ``ring carrier, l`` and ``ring fixed, l``; bottom
+    row: the paper-coupling signal with ``Sensor.frame`` carrier and fixed,
+    curves ``signal carrier, l`` and ``signal fixed, l`` (m/s^2 over Hz,
+    floored at 1e-9 of the panel's peak).  Markers ``f, l``, ``f - f_c, l``
+    and ``f + f_c, l`` (Hz).
+    """
+    frames, fc, f_mesh = analysis.frames, analysis.kin.carrier_frequency_hz, analysis.kin.mesh_frequency_hz
+    fig, axes = _new_figure(2, len(FRAME_HARMONICS), size=(11.0, 7.5), sharey="row")
+    curves: dict = {}
+    markers: dict = {}
+    rows = (
+        ("ring", (frames.ring["carrier"], frames.ring["fixed"]), ("ring_acc_y, carrier frame", "ring_acc_fixed_x")),
+        ("signal", (frames.signal["carrier", "paper"], frames.signal["fixed", "paper"]),
+         ("signal, frame = carrier", "signal, frame = fixed")),
+    )
+    for col, l in enumerate(FRAME_HARMONICS):
+        f = l * f_mesh
+        markers.update({f"f, {l}": f, f"f - f_c, {l}": f - fc, f"f + f_c, {l}": f + fc})
+        for row, (key, (carrier, fixed_frame), labels) in enumerate(rows):
+            ax = axes[row, col]
+            keep = np.abs(carrier.frequency - f) <= 6.5 * fc
+            peak = max(carrier.amplitude[keep].max(), fixed_frame.amplitude[keep].max())
+            for frame, spectrum, label, style in (("carrier", carrier, labels[0], dict(color="tab:blue", lw=1.2)),
+                                                  ("fixed", fixed_frame, labels[1], dict(color="tab:red", lw=0.9, ls="--"))):
+                shown = np.maximum(spectrum.amplitude[keep], peak * 1e-9)
+                _plot(curves, f"{key} {frame}, {l}", ax, spectrum.frequency[keep], shown, semilogy=True, label=label,
+                      **style)
+            for j, shift in enumerate((-1, 1)):
+                ax.axvline(f + shift * fc, color="grey", ls=":", lw=0.9, label="f -/+ f_c" if j == 0 else None)
+            ax.set_ylim(peak * 1e-9, peak * 3)
+            whirl = {1: "forward", -1: "backward"}.get(frames.whirl[l], "no")
+            what = f"ring, l = {l} ({whirl} whirl)" if key == "ring" else f"transducer signal, l = {l} (paper coupling)"
+            _finish(ax, what, "frequency (Hz)" if row else "", "amplitude (m/s^2)" if col == 0 else "")
+    fig.suptitle("Fig. 16 Carrier frame and fixed frame near mesh harmonics 1 and 3 (beyond the paper)")
+    return PaperFigure("fig16_frames.png", fig, curves, markers)
+
+
 FIGURES = (
     fig02_mesh_stiffness,
     fig05_mf,
@@ -271,6 +313,7 @@ FIGURES = (
     fig12_signal,
     fig14_spectrum,
     fig15_zoom,
+    fig16_frames,
 )
 
 

@@ -6,10 +6,12 @@ Everything shown comes from :mod:`.analysis`; this module only formats it.
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import asdict, fields
 from pathlib import Path
 
 from .analysis import (
+    FRAME_HARMONICS,
     ORDERS,
     TABLE_HARMONICS,
     PaperAnalysis,
@@ -117,6 +119,63 @@ shows it at {f2:.0f} Hz {pp_text}; {f2:.0f} Hz itself is at {pp[2, 0].amplitude:
 """
 
 
+def _frames_section(analysis: PaperAnalysis) -> str:
+    """Fig. 16 in words: what moved where between the carrier and the fixed frame, with the measured lines."""
+    frames, kin = analysis.frames, analysis.kin
+    fc, f_mesh, alpha = kin.carrier_frequency_hz, kin.mesh_frequency_hz, analysis.gearset.geometry.pressure_angle
+
+    def at(spectrum, l, m):
+        return spectrum.amplitude_at(l * f_mesh + m * fc)
+
+    ring_rows, sentences = [], []
+    for l in FRAME_HARMONICS:
+        sign, f = frames.whirl[l], l * f_mesh
+        carrier, fixed = frames.ring["carrier"], frames.ring["fixed"]
+        ring_rows.append([l, f"{f:.2f}", {1: "forward", -1: "backward"}.get(sign, "none"), f"{at(carrier, l, 0):.3g}",
+                          f"{at(fixed, l, -1):.3g}", f"{at(fixed, l, 0):.2g}", f"{at(fixed, l, 1):.3g}"])
+        if sign:
+            moved = at(fixed, l, sign) / at(carrier, l, 0)
+            sentences.append(
+                f"- l = {l}: the ring's line at {f:.2f} Hz ({at(carrier, l, 0):.3g} m/s^2) moved to "
+                f"{f + sign * fc:.2f} Hz ({at(fixed, l, sign):.3g} m/s^2, x{moved:.4f}; ((f {'+' if sign > 0 else '-'} f_c)/f)^2 = "
+                f"{((f + sign * fc) / f) ** 2:.4f}), nothing to {f - sign * fc:.2f} Hz ({at(fixed, l, -sign):.2g} m/s^2).")
+    paper_c, paper_x = frames.signal["carrier", "paper"], frames.signal["fixed", "paper"]
+    ring_table = markdown_table(["l", "f (Hz)", "whirl", "ring_acc_y at f", "fixed x at f - f_c", "fixed x at f",
+                                 "fixed x at f + f_c"], ring_rows)
+    orders = {"paper": (-4, -1, 0, 1, 4), "per-planet": (-5, -3, -1, 1, 3, 5)}
+    signal_tables = "\n\n".join(markdown_table(
+        ["l", f"`{coupling}`: m ="] + [f"{m:+d} (carrier / fixed)" for m in orders[coupling]],
+        [[l, ""] + [f"{at(frames.signal['carrier', coupling], l, m):.3g} / {at(frames.signal['fixed', coupling], l, m):.3g}"
+                    for m in orders[coupling]] for l in FRAME_HARMONICS])
+        for coupling in orders)
+    return f"""## Carrier frame and fixed frame (Fig. 16, beyond the paper)
+
+The paper takes each V_i in the carrier frame. Seen from the housing, the ring's acceleration
+(`ring_acc_fixed_x`, docs/model.md 'Fixed-frame acceleration') moves each line by one f_c = {fc:.4f} Hz,
+the way its whirl turns (Parker's rule), with amplitude ((f +/- f_c)/f)^2:
+
+{ring_table}
+
+{chr(10).join(sentences)}
+
+A transducer on the housing (`[sensor] frame = "fixed"`, docs/model.md 'Sensor') reads planet i's
+V_i times p_i = sin(theta_c + psi_i - theta_s + alpha), the cosine between its ring-mesh line of action
+and the transducer's radial axis. For one planet p_i moves every line to both sides, f - f_c and f + f_c
+(weights e^(+/-i alpha)/2i); summed over the equally spaced planets, those sides cancel wherever the
+coupling's selection rule forbids them, so the signal keeps the lines it had and only their levels change
+(lines l*f_mesh + m*f_c, m/s^2):
+
+{signal_tables}
+
+- `paper` coupling, l = 1: the mesh line falls from {at(paper_c, 1, 0):.3g} to {at(paper_x, 1, 0):.3g} m/s^2
+  (b_1 sin(alpha)/b_0 of eq. 2's Fourier coefficients, alpha = {math.degrees(alpha):g} deg); f -/+ f_c stay empty
+  ({at(paper_x, 1, -1):.2g} and {at(paper_x, 1, 1):.2g} m/s^2); the +/-4 f_c sidebands go from {at(paper_c, 1, 4):.3g} to {at(paper_x, 1, 4):.3g} m/s^2.
+- `per-planet` coupling: the allowed orders are the same in both frames; the line on the side of the ring's
+  whirl grows (l = 1, f - f_c: {at(frames.signal['carrier', 'per-planet'], 1, -1):.3g} -> {at(frames.signal['fixed', 'per-planet'], 1, -1):.3g} m/s^2;
+  l = 3, f + f_c: {at(frames.signal['carrier', 'per-planet'], 3, 1):.3g} -> {at(frames.signal['fixed', 'per-planet'], 3, 1):.3g} m/s^2), the others shrink.
+"""
+
+
 def markdown_report(analysis: PaperAnalysis, figures: list[Path]) -> str:
     """The text of ``report.md``: run parameters, the figures, Fig. 7's attenuations, Table 3 and the findings.
 
@@ -191,7 +250,8 @@ Lines above -80 dB in this run:
   is m = {allowed}, ...: asymmetric sidebands and a suppressed mesh frequency, as measured on
   real epicyclic gearboxes.
 
-{_physics_section(analysis)}"""
+{_physics_section(analysis)}
+{_frames_section(analysis) if analysis.frames is not None else ""}"""
 
 
 def write_report(analysis: PaperAnalysis, figures: list[Path], path) -> Path:
