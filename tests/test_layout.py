@@ -86,9 +86,9 @@ def test_fmus_bundle_whole_layers_up_to_fmi(built_gearbox):
     with zipfile.ZipFile(built_gearbox) as archive:
         names = archive.namelist()
     bundled = {Path(n).parts[2] for n in names if n.startswith("resources/planetfmu_") and len(Path(n).parts) > 3}
-    assert bundled == {"config", "dynamics", "signals", "runs", "fmi"}
+    assert bundled == {"config", "dynamics", "signals", "runs", "drivetrain", "fmi"}  # build._BUNDLED_PACKAGES
     # Every source file of those layers is in, so nothing depends on a hand-kept list.
-    for layer in ("config", "dynamics", "signals", "runs", "fmi"):
+    for layer in ("config", "dynamics", "signals", "runs", "drivetrain", "fmi"):
         for source in (PACKAGE / layer).glob("*.py"):
             assert any(n.endswith(f"/{layer}/{source.name}") for n in names), f"{layer}/{source.name}"
 

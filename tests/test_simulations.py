@@ -57,7 +57,7 @@ def test_paper_reproduction(fmu_dir, tmp_path):
     # 2000 Hz family none (Parker 2000: planet modes only).
     result = load("paper_reproduction").run(tmp_path, revolutions=2, fmu_dir=fmu_dir, progress=False)
     assert [p.name for p in result["figures"]] == sorted(p.name for p in tmp_path.glob("fig*.png"))
-    assert len(result["figures"]) == 9
+    assert len(result["figures"]) == 10  # the paper's nine and Fig. 16 (carrier and fixed frame)
     assert "fmpy master" in (tmp_path / "report.md").read_text()
     lines = result["analysis"].lines["paper"]
     c = mf_coefficients(summed=True)
