@@ -20,7 +20,7 @@ import numpy as np
 
 from ..config import GearSet
 from ..dynamics.kinematics import Kinematics, kinematics
-from ..signals.sensor import COUPLINGS, attenuation, coupled_vibrations, sensor_signal
+from ..signals.sensor import COUPLINGS, attenuation, coupled_vibrations, projections, sensor_signal
 from ..signals.spectrum import Spectrum, amplitude_spectrum, sideband_lines
 
 __all__ = [
@@ -30,6 +30,10 @@ __all__ = [
     "RC_FACTORS",
     "RC_COLOURS",
     "PaperAnalysis",
+    "FrameComparison",
+    "FRAME_HARMONICS",
+    "frame_comparison",
+    "whirl_sign",
     "Table3Row",
     "Attenuation",
     "HarmonicRow",
@@ -55,6 +59,7 @@ TABLE_HARMONICS = (2, 3)  # the harmonics of Graja et al., Table 3
 ORDERS = 12  # largest |m| analysed (Table 3 goes to +/-12 f_c)
 RC_FACTORS = (1.0, 1.1, 1.2, 1.3)  # Graja et al., Table 2: R_c, 1.1 R_c, 1.2 R_c, 1.3 R_c ...
 RC_COLOURS = ("red", "blue", "magenta", "black")  # ... drawn in these colours (Table 2, Fig. 7)
+FRAME_HARMONICS = (1, 3)  # mesh harmonics of the frame comparison: one backward, one forward whirl for Table 1
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,6 +86,8 @@ class PaperAnalysis:
         Coupling -> amplitude of its strongest line (m/s^2), the 0 dB of the levels.
     source : str
         What produced the record, for the report.
+    frames : FrameComparison or None
+        The same run seen in the carrier and in the fixed frame (:func:`frame_comparison`).
     """
 
     gearset: GearSet
@@ -92,6 +99,7 @@ class PaperAnalysis:
     lines: dict
     reference: dict
     source: str
+    frames: "FrameComparison | None" = None
 
     @property
     def one_revolution(self) -> np.ndarray:
@@ -120,9 +128,10 @@ def analyse(gearset: GearSet, *, sample_rate: float, revolutions: float, progres
     kin = kinematics(gearset)
     base = runner(gearset, revolutions=revolutions, sample_rate=sample_rate, coupling="paper", progress=progress)
     records, spectra, lines, reference = {}, {}, {}, {}
+    p = _projections(gearset, base.carrier_angle)
     for coupling in COUPLINGS:
         vibrations = coupled_vibrations(coupling, base.ring_acc_y, base.v)
-        records[coupling] = replace(base, signal=sensor_signal(base.mf, vibrations, gearset.sensor))
+        records[coupling] = replace(base, signal=sensor_signal(base.mf, vibrations, gearset.sensor, p))
         spectra[coupling] = amplitude_spectrum(records[coupling].signal, sample_rate, kin.carrier_frequency_hz)
         found = sideband_lines(
             spectra[coupling],
@@ -135,7 +144,62 @@ def analyse(gearset: GearSet, *, sample_rate: float, revolutions: float, progres
         )
         lines[coupling] = {(line.harmonic, line.order): line for line in found}
         reference[coupling] = max(line.amplitude for line in found)
-    return PaperAnalysis(gearset, kin, float(sample_rate), float(revolutions), records, spectra, lines, reference, source)
+    analysis = PaperAnalysis(gearset, kin, float(sample_rate), float(revolutions), records, spectra, lines, reference,
+                             source)
+    return replace(analysis, frames=frame_comparison(analysis))
+
+
+@dataclass(frozen=True, eq=False)
+class FrameComparison:
+    """One run in the carrier frame and in the fixed frame (docs/model.md, 'Fixed-frame acceleration', 'Sensor').
+
+    Attributes
+    ----------
+    ring : dict
+        ``"carrier"`` -> Spectrum of ``ring_acc_y``, ``"fixed"`` -> Spectrum of ``ring_acc_fixed_x`` (m/s^2).
+    signal : dict
+        (frame, coupling) -> Spectrum of the transducer signal with ``Sensor.frame`` = frame (m/s^2).
+    whirl : dict
+        Mesh harmonic l of :data:`FRAME_HARMONICS` -> +1 (forward whirl) or -1 (backward), :func:`whirl_sign`.
+    """
+
+    ring: dict
+    signal: dict
+    whirl: dict
+
+
+def whirl_sign(harmonic: int, sun_teeth: int, planets: int) -> int:
+    """+1 if mesh harmonic l whirls the ring forward ((l Zs - 1)/N an integer), -1 if backward, 0 otherwise (Parker 2000)."""
+    if (harmonic * sun_teeth - 1) % planets == 0:
+        return 1
+    if (harmonic * sun_teeth + 1) % planets == 0:
+        return -1
+    return 0
+
+
+def frame_comparison(analysis: PaperAnalysis) -> FrameComparison:
+    """The spectra of the ring's acceleration and of the signal of both couplings in both frames, from one record.
+
+    The sensor has no dynamics, so the fixed-frame signal is eq. (3) with the
+    projection p_n recomputed from the same record.
+    """
+    gearset, base = analysis.gearset, analysis.records["paper"]
+    fs, fc = analysis.sample_rate, analysis.kin.carrier_frequency_hz
+    ring = {"carrier": amplitude_spectrum(base.ring_acc_y, fs, fc), "fixed": amplitude_spectrum(base.ring_acc_fixed_x, fs, fc)}
+    signal = {}
+    for frame in ("carrier", "fixed"):
+        frame_set = replace(gearset, sensor=replace(gearset.sensor, frame=frame))
+        p = _projections(frame_set, base.carrier_angle)
+        for coupling in COUPLINGS:
+            vibrations = coupled_vibrations(coupling, base.ring_acc_y, base.v)
+            signal[frame, coupling] = amplitude_spectrum(sensor_signal(base.mf, vibrations, frame_set.sensor, p), fs, fc)
+    g = gearset.geometry
+    return FrameComparison(ring, signal, {l: whirl_sign(l, g.sun_teeth, g.planets) for l in FRAME_HARMONICS})
+
+
+def _projections(gearset: GearSet, carrier_angle):
+    """p_n of ``gearset``'s transducer at ``carrier_angle`` (rad), None in the carrier frame."""
+    return projections(carrier_angle, gearset.planet_angles(), gearset.sensor, gearset.geometry.pressure_angle)
 
 
 def level_db(amplitude: float, reference: float) -> float:
@@ -229,11 +293,12 @@ def radius_factor(gearset: GearSet, share: float) -> float:
 
 
 def contributions(analysis: PaperAnalysis, coupling: str = "paper") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """V_i, MF_i and (R_r - R_c)*MF_i*V_i over the first revolution (m/s^2, 1/m, m/s^2), each (K, N)."""
+    """V_i, MF_i and (R_r - R_c)*MF_i*V_i (times p_i for a fixed-frame transducer) over the first revolution (m/s^2, 1/m, m/s^2), each (K, N)."""
     rec, rev, sensor = analysis.records[coupling], analysis.one_revolution, analysis.gearset.sensor
     v = coupled_vibrations(coupling, rec.ring_acc_y, rec.v)[rev]
     mf = rec.mf[rev]
-    return v, mf, (sensor.ring_radius - sensor.carrier_radius) * mf * v
+    p = _projections(analysis.gearset, rec.carrier_angle[rev])
+    return v, mf, (sensor.ring_radius - sensor.carrier_radius) * mf * v * (1.0 if p is None else p)
 
 
 def mode_family(harmonic: int, sun_teeth: int, planets: int) -> str:
