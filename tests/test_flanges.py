@@ -152,6 +152,8 @@ def _cases():
         "speed changing every step": (GS, list(np.linspace(W_SUN, 0.97 * W_SUN, 6))),
         "run-outs at rest (exciters with lam = 0)": (run_out, [0.0] * 6),
         "run-outs turning": (run_out, [W_SUN] * 6),
+        # retimed modal data: the exciters' rows and rates follow the speed (a stale cache once did not)
+        "run-outs, speed changing every step": (run_out, list(np.linspace(W_SUN, 0.92 * W_SUN, 12))),
         "cracked sun tooth": (cracked, [W_SUN] * 6),
     }
 

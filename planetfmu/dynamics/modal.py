@@ -473,6 +473,9 @@ class SpeedDynamics:
         self.V, self.Vinv = V, Vinv
         self.trans, self.trans_offset = BySegment(trans, self._pair_of), trans_offset[self._pair_of]
         self.step_growth: dict[tuple[int, float], np.ndarray] = {}  # exp(lam*h) per (segment, step)
+        # Caches built from lam and the output maps (the flanges' force sums, .track): rebuilt with them.
+        for name in ("_force_sum_rows", "_sum_rows_over_lam"):
+            self.__dict__.pop(name, None)
         self.mean_kernels: dict[tuple[int, float, int], tuple] = {}  # interval-mean kernels per step
         self.grid_tables: dict[tuple[str, float], np.ndarray] = {}  # uniform-grid kernels (.grid_outputs)
         self.out_modal = BySegment(out_modal, state)
