@@ -178,3 +178,16 @@ def test_force_sums_are_the_means_of_the_mesh_force_channels(case, h):
         samples, frame_sums = frames.advance(h, w, 150.0, sample_times=times, force_sums=True)
         np.testing.assert_allclose(frame_sums, expected, rtol=1e-10)
         assert samples.values.shape == (5, values.size)
+
+
+@pytest.mark.parametrize("antialias, frame_size", [(False, 1), (True, 1), (False, 50), (True, 50)])
+def test_the_first_step_carries_the_inertial_torque_in_every_mode(antialias, frame_size):
+    # A speed change on the very first step (the acquisition builds a fresh
+    # engine settled at the new speed) still costs J_eq*dw/h at the sun.
+    h, w0, w1 = 1e-3, 100.0, 110.0
+    first = []
+    for speeds in ((w1, w1 + 10.0), (w0, w1)):  # from rest at w1 vs a change w0 -> w1
+        stream = GearboxStream(GS, antialias=antialias, frame_size=frame_size, input_speed=speeds[0], input_torque=0.0)
+        first.append(stream.step(h, speeds[1], 0.0).sun_torque)
+    assert first[0] == pytest.approx(first[1], rel=1e-9)
+    assert first[1] == pytest.approx(rigid_inertia(GS).total * (w1 - w0) / h, rel=1e-9)

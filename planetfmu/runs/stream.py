@@ -435,12 +435,15 @@ class GearboxStream:
             fir[0].push(means[:, : self._public])
             fir[1].push(fixed_frame_acceleration(means, start_angle + omega * centres, omega))
             angles[j] = engine.carrier_angle
-        frame, angles = self._acquire_frame(engine, fir, angles[D:], step_size, L, input_speed, input_torque)
+        # The fresh engine was settled at the new speed: the inertial torque is the step from the stream's.
+        frame, angles = self._acquire_frame(
+            engine, fir, angles[D:], step_size, L, input_speed, input_torque, previous=self.engine.input_speed
+        )
         self.engine, (self._fir, self._fixed_fir), self._angles = engine, fir, angles
         self._step_size, self._intervals = step_size, L
         return frame
 
-    def _acquire_frame(self, engine, fir, angles, step_size, intervals, input_speed, input_torque):
+    def _acquire_frame(self, engine, fir, angles, step_size, intervals, input_speed, input_torque, previous=None):
         """One acquisition step of K samples: (frame, the D sample angles still to report).
 
         Only the engine can refuse, before it changes anything; ``fir`` (the
@@ -448,7 +451,8 @@ class GearboxStream:
         succeeded and ``angles`` is not modified.
         """
         K = self.frame_size
-        start_angle, previous = engine.carrier_angle, engine.input_speed
+        start_angle = engine.carrier_angle
+        previous = engine.input_speed if previous is None else previous  # the sun speed before the step (rad/s)
         # advance() with interval edges, not step_means(): with L*K intervals over
         # several switching instants its per-segment path is ~50 times faster.
         edges = np.arange(intervals * K + 1) * (step_size / (intervals * K))
@@ -486,19 +490,24 @@ class GearboxStream:
         history: deque[tuple[float, float]] = deque(maxlen=D + 1)
         for _ in range(2 * D):  # the first 2*D - 1 fill the filter, the last output is not needed
             self._acquire(engine, fir, history, step_size, intervals, input_speed, input_torque)
-        out = self._acquire(engine, fir, history, step_size, intervals, input_speed, input_torque)
+        out = self._acquire(
+            engine, fir, history, step_size, intervals, input_speed, input_torque, previous=self.engine.input_speed
+        )  # the fresh engine was settled at the new speed: the inertial torque is the step from the stream's
         self.engine, (self._fir, self._fixed_fir), self._history = engine, fir, history
         self._step_size, self._intervals = step_size, intervals
         return out
 
-    def _acquire(self, engine, fir, history, step_size, intervals, input_speed, input_torque) -> StreamOutputs | None:
+    def _acquire(
+        self, engine, fir, history, step_size, intervals, input_speed, input_torque, previous=None
+    ) -> StreamOutputs | None:
         """One acquisition step of ``engine`` into ``fir`` (the channels' and the fixed frame's decimators) and
         ``history``; None while the filter fills.
 
         Only the engine can refuse (invalid inputs), and it does so before it
         changes anything, so a refused step leaves all three as they were.
         """
-        start_angle, previous = engine.carrier_angle, engine.input_speed
+        start_angle = engine.carrier_angle
+        previous = engine.input_speed if previous is None else previous  # the sun speed before the step (rad/s)
         means = engine.step_means(step_size, input_speed, input_torque, intervals)
         omega = self._carrier_speed(engine.input_speed)
         history.append((engine.carrier_angle, omega))
