@@ -121,24 +121,30 @@ def test_the_vibration_record_is_simulate_driven_by_the_recorded_history(fmpy_ru
         assert relative_rms(vibration[column], values[:n]) < 1e-9, column
 
 
-def test_an_fmu_that_fails_stops_the_run_and_leaves_readable_files(fmu_dir, tmp_path):
+@pytest.mark.parametrize("master", ["fmpy", "libcosim"])
+def test_an_fmu_that_fails_stops_the_run_and_leaves_readable_files(fmu_dir, tmp_path, master):
     # Low damping (docs/stability.md: b = 1e-7 s is unstable from about 890 rpm
     # on): the run-up reaches an unstable speed and the gearbox refuses it.
+    if master == "libcosim" and not libcosim_available():
+        pytest.skip("libcosimpy is not installed")
     weak = dataclasses.replace(GS, damping=Damping(stiffness_coefficient=1e-7))
     scenario = dataclasses.replace(SCENARIO, duration=0.4, ramp_time=0.3, steady_window=None)
-    data = run(weak, scenario, tmp_path, master="fmpy", fmu_dir=fmu_dir)
+    data = run(weak, scenario, tmp_path, master=master, fmu_dir=fmu_dir)
     assert data["completed"] is False
-    assert "PlanetaryGearbox" in data["error"] and "rpm" in data["error"]
+    assert "step" in data["error"].lower()
+    if master == "fmpy":  # libcosim prints the FMU's message in its own log
+        assert "PlanetaryGearbox" in data["error"] and "rpm" in data["error"]
     table = read_table(tmp_path / "drivetrain.csv")
     vibration = read_table(tmp_path / "vibration.csv")
-    assert 0 < table["time"].size < scenario.steps + 1
+    assert 100 < table["time"].size < scenario.steps + 1  # past the first block: every observed point written
     assert table["time"][-1] == pytest.approx((table["time"].size - 1) * scenario.step)
     assert vibration["time"].size > 0 and np.all(np.isfinite(vibration["signal"]))
     assert json.loads((tmp_path / "summary.json").read_text())["error"] == data["error"]
 
 
-def test_the_system_files(fmu_dir, fmpy_run):
-    from fmpy.ssp.ssd import read_ssd
+def test_the_system_files(fmu_dir, tmp_path):
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd, read_ssv
 
     setup = prepare(GS, SCENARIO, fmu_dir)
     osp, ssp = write_system(GS, SCENARIO, setup, fmu_dir)
@@ -146,11 +152,25 @@ def test_the_system_files(fmu_dir, fmpy_run):
     assert text.count("<VariableGroupConnection>") == 3 and "Algorithm>fixedStep<" in text
     with zipfile.ZipFile(ssp) as archive:
         names = set(archive.namelist())
+        archive.extractall(tmp_path)
     assert {f"resources/{p.name}" for p in setup.fmus.values()} <= names
     ssd = read_ssd(str(ssp))
     assert sorted(c.name for c in ssd.system.elements) == sorted(setup.fmus)
     flanges = [c for c in ssd.system.connections if "sensor" not in (c.startElement, c.endElement)]
     assert len(flanges) == 6
+    # The package runs: fmpy's SSP runner ignores the packages' bindings, so
+    # its parameter sets are handed over as fmpy expects ("<component>.<variable>").
+    parameters = []
+    for name in setup.fmus:
+        for parameter in read_ssv(str(tmp_path / "resources" / f"{name}.ssv")).parameters:
+            value = parameter.value
+            if parameter.type == "Boolean":
+                value = value.strip().lower() == "true"
+            parameters.append(Parameter(name=f"{name}.{parameter.name}", type=parameter.type, value=value))
+    table = simulate_ssp(str(ssp), stop_time=0.0495, step_size=SCENARIO.step, parameter_set=ParameterSet(parameters=parameters))
+    assert len(table) == 50
+    assert table["motor.speed"][-1] > 1.0  # the start values hold the command at the target: it runs up
+    assert np.all(np.isfinite(table["gearbox.sun_torque"]))
 
 
 def test_bad_scenarios_list_every_problem():

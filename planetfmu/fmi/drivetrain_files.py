@@ -13,11 +13,12 @@ PlanetaryGearbox -> RingSensor (frames).
   ``VariableConnection`` s.
 * ``Drivetrain_K<K>.ssp``: the SSP package, the five FMUs, ``SystemStructure.ssd``
   with the same connections variable by variable, and one parameter set
-  per component.
+  per component holding its parameters and its inputs' start values.
 
 The master's inputs (the motor's ``speed_command``, the load's
 ``external_torque``) are left unconnected: a master drives them (SSP 1.0
-has no signal sources).
+has no signal sources).  Without a master the package's start values hold
+the command at the target speed.
 """
 
 from __future__ import annotations
@@ -129,11 +130,15 @@ def _parameter_set(values: dict) -> bytes:
     return _pretty(root)
 
 
-def write_drivetrain_package(path: Path, fmus: dict[str, Path], ssd: bytes, parameters: dict[str, dict]) -> Path:
-    """Write the SSP package ``path``: the ssd, the FMUs and a parameter set per instance."""
+def write_drivetrain_package(path: Path, fmus: dict[str, Path], ssd: bytes, start_values: dict[str, dict]) -> Path:
+    """Write the SSP package ``path``: the ssd, the FMUs and a parameter set per instance.
+
+    ``start_values``: instance -> {variable: value}, parameters and the
+    inputs' start values alike (an SSP parameter binding sets any start value).
+    """
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("SystemStructure.ssd", ssd)
         for name, fmu in fmus.items():
             archive.write(fmu, f"resources/{Path(fmu).name}")
-            archive.writestr(f"resources/{name}.ssv", _parameter_set(parameters.get(name, {})))
+            archive.writestr(f"resources/{name}.ssv", _parameter_set(start_values.get(name, {})))
     return path

@@ -25,7 +25,9 @@ from ..fmi.osp import write_model_descriptions
 from ..fmi.variables import FRAME_CODES, WINDOW_CODES, gearbox_variables, sensor_variables
 from .chain import parameters as parameter_starts
 from .drivetrain_record import DrivetrainWiring
-from .drivetrain_scenario import INSTANCES, PORT_CONNECTIONS, DrivetrainScenario, flange_connections, vibration_connections
+from .drivetrain_scenario import (
+    INSTANCES, MASTER_INPUTS, PORT_CONNECTIONS, DrivetrainScenario, flange_connections, vibration_connections,
+)
 
 __all__ = ["MASTERS", "DrivetrainSetup", "prepare", "write_system", "run"]
 
@@ -43,13 +45,10 @@ class DrivetrainSetup:
         Instance -> FMU path.
     start_values : dict
         Instance -> {variable: value}: parameters and the inputs' initial values.
-    parameters : dict
-        Instance -> {parameter: value} (the start values of parameters only, for SSP parameter sets).
     """
 
     fmus: dict
     start_values: dict
-    parameters: dict
 
 
 def _specs(gearset: GearSet, frame_size: int) -> dict:
@@ -91,7 +90,7 @@ def prepare(gearset: GearSet, scenario: DrivetrainScenario, fmu_dir=DEFAULT_FMU_
         "sensor": {},
     }
     start = {name: {**params[name], **inputs[name]} for name in INSTANCES}
-    return DrivetrainSetup(fmus, start, params)
+    return DrivetrainSetup(fmus, start)
 
 
 def _connections(gearset: GearSet, scenario: DrivetrainScenario):
@@ -113,12 +112,25 @@ def write_system(gearset: GearSet, scenario: DrivetrainScenario, setup: Drivetra
     osp.write_bytes(osp_structure(gearset, scenario, setup, absolute=False))
     flanges, frames = _connections(gearset, scenario)
     wiring = DrivetrainWiring(gearset, scenario)
+    driven = set(MASTER_INPUTS)
     connectors = {name: [(v, "output") for v in wiring.outputs[name]] for name in INSTANCES}
-    for name in INSTANCES:
-        connectors[name] += [(v, "input") for v in wiring.inputs[name]]
+    for name in INSTANCES:  # the master's inputs stay out: unconnected (fmpy's SSP runner fails on such a connector)
+        connectors[name] += [(v, "input") for v in wiring.inputs[name] if (name, v) not in driven]
     ssd = drivetrain_ssd({name: Path(path).name for name, path in setup.fmus.items()}, flanges + frames, connectors)
-    ssp = write_drivetrain_package(fmu_dir / f"Drivetrain{suffix}.ssp", setup.fmus, ssd, setup.parameters)
+    ssp = write_drivetrain_package(fmu_dir / f"Drivetrain{suffix}.ssp", setup.fmus, ssd, ssp_start_values(gearset, scenario, setup))
     return [osp, ssp]
+
+
+def ssp_start_values(gearset: GearSet, scenario: DrivetrainScenario, setup: DrivetrainSetup) -> dict:
+    """Each instance's start values in the SSP package: the run's, with the speed command at its target.
+
+    Without a master the package runs the command as a step from rest to the
+    target speed (the Motor's torque limit makes it a ramp) at the nominal fan
+    load; the gearbox is loaded at its carrier (``input_torque`` 0).
+    """
+    values = {name: dict(setup.start_values[name]) for name in INSTANCES}
+    values["motor"]["speed_command"] = scenario.sun_speed(gearset)
+    return values
 
 
 def run(gearset: GearSet, scenario: DrivetrainScenario, out_dir, *, master: str = "fmpy", fmu_dir=DEFAULT_FMU_DIR,

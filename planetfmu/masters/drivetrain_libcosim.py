@@ -12,7 +12,10 @@ step; a time-series observer records the outputs the files need.
 libcosim 0.0.6 ends the process when an FMU fails to initialise
 (docs/fmu.md): every parameter is checked by the library before libcosim
 starts.  A step an FMU refuses stops the run; libcosim prints the FMU's
-message in its log.
+message in its log.  libcosim's observer serves the point t_m once the step
+from t_m has run: the files then end one point before the refused step
+(fmpy's include the outputs at its start), and the run's last point costs
+one step beyond the run.
 """
 
 from __future__ import annotations
@@ -69,32 +72,45 @@ def run(gearset: GearSet, scenario: DrivetrainScenario, structure: bytes, out_di
     K, H = scenario.frame_size, scenario.step
     error = None
     bar = None
+    state = {"delay": None, "previous_frame": None}
+
+    def write(first: int, count: int) -> None:
+        """Read communication points first..first+count-1 from the observer and write their rows."""
+        if count <= 0:
+            return
+        if state["delay"] is None:
+            state["delay"] = system.delay()
+        values = system.values(first, count)  # (points, wiring.size)
+        rows, vibration = [], []
+        for j, m in enumerate(range(first, first + count)):
+            flat = np.concatenate([values[j], scenario.master_inputs(gearset, m)])
+            rows.append(drivetrain_row(wiring, flat, scenario.time(m)))
+            if state["previous_frame"] is not None:
+                vibration.append(vibration_rows(state["previous_frame"], flat[wiring.signal], m - 2, K, H, state["delay"]))
+            state["previous_frame"] = flat[wiring.gearbox_frame]
+        files.add_drivetrain(np.array(rows))
+        if vibration:
+            files.add_vibration(np.concatenate(vibration), wiring.layout)
+
+    done = 0  # execution.step() calls made: the observer then serves points 0..done-1
+    first = 0  # the first point not yet written
     try:
         bar = sample_progress(scenario.steps, "drivetrain (libcosim)", progress)
-        delay = None
-        previous_frame = None
-        done = 0  # execution.step() calls made
         for first in range(0, scenario.steps + 1, _BLOCK):
             last = min(first + _BLOCK, scenario.steps + 1)  # communication points first..last-1
             while done < last:
+                # Point t_m is observed once the step from t_m has run: the last point needs
+                # one step beyond the run (its failure leaves the run one point short).
                 system.step(scenario.master_inputs(gearset, done), t=scenario.time(done))
                 done += 1
                 bar.update(1)
-            if delay is None:
-                delay = system.delay()
-            values = system.values(first, last - first)  # (points, wiring.size)
-            rows, vibration = [], []
-            for j, m in enumerate(range(first, last)):
-                flat = np.concatenate([values[j], scenario.master_inputs(gearset, m)])
-                rows.append(drivetrain_row(wiring, flat, scenario.time(m)))
-                if previous_frame is not None:
-                    vibration.append(vibration_rows(previous_frame, flat[wiring.signal], m - 2, K, H, delay))
-                previous_frame = flat[wiring.gearbox_frame]
-            files.add_drivetrain(np.array(rows))
-            if vibration:
-                files.add_vibration(np.concatenate(vibration), wiring.layout)
+            write(first, last - first)
     except FmuError as failure:
         error = str(failure)
+        try:
+            write(first, done - first)  # the points observed before the failure
+        except FmuError:
+            pass
     finally:
         if bar is not None:
             bar.close()
