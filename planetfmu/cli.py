@@ -141,6 +141,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--load-step", type=float, metavar="F", help="the step, a fraction of the nominal load (default 0.2)")
     p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), metavar="DIR", help="where the FMUs are built (default build/fmus)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder: drivetrain.csv, vibration.csv, summary.json, figures")
+    p.add_argument("--no-antialias", action="store_true", help="point samples of the vibration instead of the acquisition")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--progress", action="store_true", help="show a progress bar")
 
@@ -364,6 +365,7 @@ def _build_fmus(args) -> None:
         raise InputError("--step, --sample-rate and --no-antialias set the system files: give them with --system or --drivetrain")
     if args.frame_size is None:
         args.frame_size = 50 if args.drivetrain else 1
+    drivetrain = _drivetrain_build_scenario(args) if args.drivetrain else None  # judged before anything is built
     if args.step is not None and args.sample_rate is not None:
         raise InputError("give either --step (the communication step) or --sample-rate, not both")
     if args.fmi_version == "3" and args.system:
@@ -379,8 +381,8 @@ def _build_fmus(args) -> None:
     for path in (built.gearbox, built.sensor):
         state = "built" if path.stem in built.rebuilt else "up to date"
         print(f"{path} ({state})")
-    if args.drivetrain:
-        _build_drivetrain(gearset, args)
+    if drivetrain is not None:
+        _build_drivetrain(gearset, drivetrain, args)
     if args.system:
         if args.step is not None:
             if not (math.isfinite(args.step) and args.step > 0):
@@ -397,15 +399,22 @@ def _build_fmus(args) -> None:
             print(path)
 
 
-def _build_drivetrain(gearset, args) -> None:
-    from .masters.drivetrain import prepare, write_system
+def _drivetrain_build_scenario(args):
+    """The drivetrain scenario ``build-fmus --drivetrain`` writes the system files for (options checked)."""
     from .masters.drivetrain_scenario import DrivetrainScenario
 
     if args.fmi_version == "3":
         raise InputError("--drivetrain builds FMI 2.0 FMUs (libcosim 0.0.6 has no FMI 3.0 support): drop --fmi-version 3")
-    scenario = DrivetrainScenario.with_options(
+    if args.sample_rate is not None:
+        raise InputError("--sample-rate sets the chain's system files (--system); the drivetrain's step is --step")
+    return DrivetrainScenario.with_options(
         frame_size=args.frame_size, step=args.step, antialias=False if args.no_antialias else None
     )
+
+
+def _build_drivetrain(gearset, scenario, args) -> None:
+    from .masters.drivetrain import prepare, write_system
+
     setup = prepare(gearset, scenario, args.out, force=args.force)
     for path in (setup.fmus["motor"], setup.fmus["shaft"], setup.fmus["load"]):
         print(path)
@@ -418,10 +427,13 @@ def _drivetrain(args) -> int:
     from .masters.drivetrain_scenario import DrivetrainScenario
 
     gearset = load_config(args.config)
-    target = None if args.target_rpm is None else args.target_rpm * 2 * math.pi / 60
+    if args.target_rpm is not None and not (math.isfinite(args.target_rpm) and args.target_rpm >= 0):
+        raise InputError(f"--target-rpm must be a finite number >= 0 rpm, got {args.target_rpm!r}")
+    target = None if args.target_rpm is None else args.target_rpm * RPM
     scenario = DrivetrainScenario.with_options(
         duration=args.duration, step=args.step, frame_size=args.frame_size, ramp_time=args.ramp_time,
         target_speed=target, load_step_time=args.load_step_time, load_step=args.load_step,
+        antialias=False if args.no_antialias else None,
     )
     data = run(gearset, scenario, args.out, master=args.master, fmu_dir=args.fmu_dir, progress=args.progress)
     if not args.no_figures:

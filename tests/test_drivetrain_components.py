@@ -363,7 +363,7 @@ def test_osp_descriptions_declare_the_ports_and_are_written_beside_the_fmus(driv
         assert units == {"N.m", "rad/s"}
 
 
-def test_the_gearbox_description_names_its_flanges_even_before_the_variables_exist():
+def test_the_gearbox_description_names_its_flanges_and_only_variables_it_has():
     from xml.etree import ElementTree as ET
 
     from planetfmu.fmi.osp import OSP_MD_NAMESPACE, model_ports, model_specs, osp_model_description
@@ -380,6 +380,11 @@ def test_the_gearbox_description_names_its_flanges_even_before_the_variables_exi
     assert refs["carrier_flange"] == ["load_torque", "carrier_speed"]
     assert refs["housing"] == ["ring_torque"]
     assert refs["planet_vibration"] == ["carrier_angle", "v_1", "v_2", "v_3", "v_4"]  # Table 1: four planets
+    without = [s for s in specs if s.name != "ring_torque"]
+    with pytest.raises(InputError, match="no variable.*housing.ring_torque"):
+        osp_model_description("PlanetaryGearbox", without, model_ports("PlanetaryGearbox", without))
+    frames = model_specs("PlanetaryGearbox", frame_size=50)  # v_i[k]: no vibration group, the same flanges
+    assert [p.name for p in model_ports("PlanetaryGearbox", frames)] == ["sun_flange", "carrier_flange", "housing"]
 
 
 def test_group_connections_check_kinds_and_causality():

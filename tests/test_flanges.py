@@ -78,7 +78,8 @@ def test_config_gives_the_torque_on_one_flange():
 def test_steady_state_power_and_torque_balance(antialias, frame_size):
     # Lossless set, ring fixed: mean(sun_torque)*w_s = load*w_c and
     # sun + ring = load.  The model's constrained rigid rotation leaves a
-    # documented 4e-6 in the mean moment balance (docs/model.md): bound 1e-4.
+    # documented 4e-6 in the mean moment balance (docs/model.md; measured
+    # 4.3e-6 and 6.1e-6 here): bound 1e-5, tighter than the 1e-4.
     stream = GearboxStream(GS, antialias=antialias, frame_size=frame_size)
     torque = sun_side_torque(GS, 0.0, LOAD)
     h = 1e-3
@@ -89,8 +90,8 @@ def test_steady_state_power_and_torque_balance(antialias, frame_size):
         ring.append(out.ring_torque)
     power_in = np.mean(sun) * W_SUN
     power_out = LOAD * carrier_speed(GS, W_SUN)
-    assert abs(power_in / power_out - 1) < 1e-4
-    assert abs((np.mean(sun) + np.mean(ring)) / LOAD - 1) < 1e-4
+    assert abs(power_in / power_out - 1) < 1e-5
+    assert abs((np.mean(sun) + np.mean(ring)) / LOAD - 1) < 1e-5
 
 
 def test_torques_are_step_means_not_aliased_samples():
@@ -109,7 +110,9 @@ def test_torques_are_step_means_not_aliased_samples():
 def test_the_energy_of_a_speed_ramp_is_the_rigid_kinetic_energy():
     # Work in at the sun minus work out at the carrier over a run-up equals
     # the gear train's rigid kinetic energy gained, with J_eq from the model's
-    # mass matrix (first test).  The speed is held over each step (a
+    # mass matrix (first test).  The J_eq term is in sun_torque by
+    # construction; what this checks is that the meshes pass the static work
+    # through and carry no inertial share of their own.  The speed is held over each step (a
     # staircase): the scheme's own work is J*sum(dw*w_k) = J/2*(w1^2 - w0^2)
     # + J/2*sum(dw^2), the second term kept in the expectation.
     h, steps, torque = 2e-4, 1000, 15.0

@@ -67,16 +67,22 @@ def test_both_torques_given_is_a_discarded_step_with_a_message(gearbox_fmu):
     instance = FmuInstance(gearbox_fmu, "gearbox")
     try:
         instance.initialise({"input_speed": W, "input_torque": 0.0, "load_torque": LOAD})
-        refs = instance.refs(["input_torque", "sun_torque"])
+        outputs = [v.name for v in instance.description.modelVariables if v.causality == "output" and v.type == "Real"]
+        torque, out = instance.refs(["input_torque"]), instance.refs(outputs)
         instance.call(instance.fmu.doStep, 0.0, H)
-        before = instance.fmu.getReal(refs[1:])
-        instance.fmu.setReal(refs[:1], [150.0])
+        state = instance.fmu.getFMUstate()
+        before = instance.fmu.getReal(out)
+        instance.fmu.setReal(torque, [150.0])
         with pytest.raises(FmuError, match="give the torque on one flange only"):
             instance.call(instance.fmu.doStep, H, H)
         assert any("load_torque" in line for line in instance.log)
-        instance.fmu.setReal(refs[:1], [0.0])  # the step was refused unchanged: retry it
+        assert instance.fmu.getReal(out) == before  # refused: every output as it was
+        instance.fmu.setReal(torque, [0.0])  # and the state: the retried step equals one from the saved state
         instance.call(instance.fmu.doStep, H, H)
-        assert instance.fmu.getReal(refs[1:])[0] == pytest.approx(before[0], rel=1e-6)
+        retried = instance.fmu.getReal(out)
+        instance.fmu.setFMUstate(state)
+        instance.call(instance.fmu.doStep, H, H)
+        assert instance.fmu.getReal(out) == retried
     finally:
         instance.close()
 

@@ -85,6 +85,11 @@ class Geometry:
         """Base circle radius r*cos(alpha) of a gear of the given pitch radius (m)."""
         return pitch_radius * math.cos(self.pressure_angle)
 
+    def sun_torque_of_load(self, load_torque):
+        """The sun torque (N*m) that balances the carrier's ``load_torque`` (N*m, a number or an array)
+        with the ring fixed and no losses: load*Zs/(Zs + Zr)."""
+        return load_torque * self.sun_teeth / (self.sun_teeth + self.ring_teeth)
+
 
 @dataclass(frozen=True)
 class Body:

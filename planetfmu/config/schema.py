@@ -239,8 +239,7 @@ def gearset_from_dict(data: dict[str, Any]) -> GearSet:
     geometry = parts["geometry"]
     if load_torque is not None and all(isinstance(z, int) and z > 0 for z in (geometry.sun_teeth, geometry.ring_teeth)):
         # The carrier's load states the same operating point: its sun-side torque is the one truth.
-        sun_torque = load_torque * geometry.sun_teeth / (geometry.sun_teeth + geometry.ring_teeth)
-        parts["operation"] = dataclasses.replace(parts["operation"], input_torque=sun_torque)
+        parts["operation"] = dataclasses.replace(parts["operation"], input_torque=geometry.sun_torque_of_load(load_torque))
     try:
         gearset = GearSet(**parts, faults=faults, errors=errors)
     except ConfigError as error:

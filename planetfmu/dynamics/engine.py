@@ -642,7 +642,7 @@ class Engine:
             self._after_piece(length)
             if start + length >= duration:
                 break
-        mean = total / duration if duration > 0 else self._tracks[0].advance(0.0, force_sums=True)[1]
+        mean = total / duration if duration > 0 else self._blend([t.advance(0.0, force_sums=True)[1] for t in self._tracks])
         if not parts:
             return None, mean
         return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values"))), mean

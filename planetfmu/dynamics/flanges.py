@@ -122,8 +122,7 @@ def sun_side_torque(gearset: GearSet, input_torque: float, load_torque: float) -
             f"give the torque on one flange only: input_torque (on the sun) is {input_torque!r} N*m and "
             f"load_torque (on the carrier) is {load_torque!r} N*m; set input_torque = 0 when a load drives the carrier"
         )
-    g = gearset.geometry
-    return float(load_torque) * g.sun_teeth / (g.sun_teeth + g.ring_teeth)
+    return gearset.geometry.sun_torque_of_load(float(load_torque))
 
 
 class FlangeMap:

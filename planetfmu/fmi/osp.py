@@ -116,8 +116,9 @@ def osp_file_name(model_name: str) -> str:
     return f"{model_name}_OspModelDescription.xml"
 
 
-def model_specs(name: str, gearset=None) -> list[VariableSpec]:
-    """The FMI 2 variable list of the project's FMU ``name`` (K = 1; ``gearset`` default Table 1)."""
+def model_specs(name: str, gearset=None, frame_size: int = 1) -> list[VariableSpec]:
+    """The FMI 2 variable list of the project's FMU ``name`` (``gearset`` default Table 1; the gearbox's and
+    sensor's of ``frame_size`` K)."""
     from .drivetrain_variables import DRIVETRAIN_FMUS, drivetrain_variables
 
     if name in DRIVETRAIN_FMUS:
@@ -126,7 +127,7 @@ def model_specs(name: str, gearset=None) -> list[VariableSpec]:
     from .variables import gearbox_variables, sensor_variables
 
     gearset = gearset or GearSet()
-    return {"PlanetaryGearbox": gearbox_variables, "RingSensor": sensor_variables}[name](gearset)
+    return {"PlanetaryGearbox": gearbox_variables, "RingSensor": sensor_variables}[name](gearset, frame_size)
 
 
 def model_ports(name: str, specs: list[VariableSpec]) -> tuple[Port, ...]:
@@ -136,24 +137,27 @@ def model_ports(name: str, specs: list[VariableSpec]) -> tuple[Port, ...]:
     planets = [n for n in names if n.startswith("v_") and n[2:].isdigit()]
     if name in ("PlanetaryGearbox", "RingSensor") and planets:
         ports = (Port("planet_vibration", "Generic", variables=("carrier_angle", *planets)),) + ports
-    if name == "RingSensor":
-        ports += (Port("transducer", "Generic", variables=tuple(n for n in names if n == "signal" or n.startswith("mf_"))),)
+    transducer = tuple(n for n in names if n == "signal" or (n.startswith("mf_") and n[3:].isdigit()))
+    if name == "RingSensor" and transducer:  # scalar (K = 1) outputs only, as planet_vibration
+        ports += (Port("transducer", "Generic", variables=transducer),)
     return ports
 
 
 def osp_model_description(model_name: str, specs: list[VariableSpec], ports) -> bytes:
     """The OspModelDescription document of the FMU ``model_name`` with variables ``specs`` and ``ports``.
 
-    A port variable missing from ``specs`` is written anyway, with its
-    quantity's unit (N.m, rad/s): the description may name variables an FMU
-    gains later (libcosim reads the groups only when a connection uses them).
+    Every port variable must be one of ``specs``: a description naming a
+    variable the FMU lacks would fail only when a connection used it.
 
     Raises
     ------
     InputError
-        If a port variable in ``specs`` has another unit than its quantity's.
+        If a port variable is not in ``specs``, or has another unit than its quantity's.
     """
     units = {s.name: s.unit for s in specs}
+    missing = [f"{port.name}.{v}" for port in ports for _, _, v in port.quantities() if v not in units]
+    if missing:
+        raise InputError(f"{model_name} has no variable(s) for its port(s): {', '.join(missing)}")
     ET.register_namespace("", OSP_MD_NAMESPACE)
     q = lambda tag: f"{{{OSP_MD_NAMESPACE}}}{tag}"  # noqa: E731
     root = ET.Element(q("OspModelDescription"), version="1.0")
@@ -163,7 +167,7 @@ def osp_model_description(model_name: str, specs: list[VariableSpec], ports) -> 
     for port in sorted(ports, key=lambda p: _GROUP_ORDER.index(p.kind)):
         group = ET.SubElement(groups, q(port.kind), name=port.name)
         for kind, nested_name, variable in port.quantities():
-            unit = units.get(variable, _QUANTITY_UNITS.get(kind))
+            unit = units[variable]
             if kind in _QUANTITY_UNITS and unit != _QUANTITY_UNITS[kind]:
                 raise InputError(f"{model_name}: {variable} of port {port.name} is in {unit}, a {kind} in {_QUANTITY_UNITS[kind]}")
             parent = group if port.kind in ("Generic", kind) else ET.SubElement(group, q(kind), name=nested_name)
@@ -179,12 +183,18 @@ def osp_model_description(model_name: str, specs: list[VariableSpec], ports) -> 
     return _pretty(root)
 
 
-def write_model_descriptions(out_dir, names, gearset=None) -> list[Path]:
-    """Write ``<name>_OspModelDescription.xml`` for each FMU of ``names`` into ``out_dir``; returns the paths."""
+def write_model_descriptions(out_dir, names, gearset=None, frame_size: int = 1) -> list[Path]:
+    """Write ``<name>_OspModelDescription.xml`` for each FMU of ``names`` into ``out_dir``; returns the paths.
+
+    The file is named after the model, which the gearbox's and sensor's FMUs
+    of every frame size share: it describes those of ``frame_size`` K (their
+    flange ports are the same scalars for every K; the vibration groups exist
+    for K = 1 only).
+    """
     out_dir = Path(out_dir)
     written = []
     for name in names:
-        specs = model_specs(name, gearset)
+        specs = model_specs(name, gearset, frame_size)
         path = out_dir / osp_file_name(name)
         path.write_bytes(osp_model_description(name, specs, model_ports(name, specs)))
         written.append(path)

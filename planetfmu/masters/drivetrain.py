@@ -69,9 +69,9 @@ def prepare(gearset: GearSet, scenario: DrivetrainScenario, fmu_dir=DEFAULT_FMU_
     the nominal load at the target speed.
     """
     built = build_fmus(gearset, fmu_dir, force=force, frame_size=scenario.frame_size)
-    # libcosim finds an FMU's OSP model description by its model name, the same for every frame size;
-    # its flanges are the same scalars for every K.
-    write_model_descriptions(fmu_dir, ("PlanetaryGearbox", "RingSensor"), gearset)
+    # libcosim finds an FMU's OSP model description by its model name, the same for every frame size:
+    # describe the run's.
+    write_model_descriptions(fmu_dir, ("PlanetaryGearbox", "RingSensor"), gearset, scenario.frame_size)
     components = {name: path for name, (path, _) in build_drivetrain_fmus(fmu_dir, force=force).items()}
     fmus = {"motor": components["Motor"], "gearbox": built.gearbox, "shaft": components["Shaft"],
             "load": components["Load"], "sensor": built.sensor}

@@ -184,7 +184,7 @@ class DrivetrainFiles:
         self._vibration.write(",".join(vibration_columns(planets)) + "\n")
         self._flush()
         self.rows: list[np.ndarray] = []  # drivetrain rows, kept for the summary (small: one per step)
-        self.ring_mesh_force: list[tuple[float, float]] = []  # (time, mean ring-mesh force of a frame, N)
+        self.ring_mesh_force: list[np.ndarray] = []  # per block of rows: (time, mean ring-mesh force over the planets, N)
 
     def add_drivetrain(self, rows: np.ndarray) -> None:
         """Append rows (n, len(DRIVETRAIN_COLUMNS))."""
@@ -194,13 +194,13 @@ class DrivetrainFiles:
         self._flush()
 
     def add_vibration(self, rows: np.ndarray, layout: ChannelLayout) -> None:
-        """Append rows (n, len(vibration_columns)) and keep their mean ring-mesh force."""
+        """Append rows (n, len(vibration_columns)) and keep each row's mean ring-mesh force."""
         if rows.shape[0] == 0:
             return
         np.savetxt(self._vibration, rows, fmt="%.17g", delimiter=",")
         self._flush()
         channels = rows[:, 2 + len(FRAME_CHANNELS):]
-        self.ring_mesh_force.append((float(rows[:, 0].mean()), float(channels[:, layout.ring_mesh_force].mean())))
+        self.ring_mesh_force.append(np.column_stack([rows[:, 0], channels[:, layout.ring_mesh_force].mean(axis=1)]))
 
     def drivetrain_table(self) -> dict[str, np.ndarray]:
         """The drivetrain rows written so far, by column."""
@@ -274,7 +274,7 @@ def _load_step(scenario: DrivetrainScenario, files: DrivetrainFiles) -> dict | N
     """Mean ring-mesh force over the steady second before the load step and over the steady window (N)."""
     if not files.ring_mesh_force or scenario.load_step_time >= scenario.duration:
         return None
-    times, forces = np.array(files.ring_mesh_force).T
+    times, forces = np.concatenate(files.ring_mesh_force).T
     start = max(0.0, scenario.load_step_time - scenario.window)
     before = forces[(times >= start) & (times < scenario.load_step_time)]
     after = forces[times >= scenario.duration - scenario.window]

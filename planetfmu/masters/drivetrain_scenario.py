@@ -49,20 +49,19 @@ PORT_CONNECTIONS = (
 MASTER_INPUTS = (("motor", "speed_command"), ("load", "external_torque"))
 
 
-def flange_connections(shaft_torques: tuple[str, str] = ("torque", "torque")) -> list[tuple[str, str, str, str]]:
+def flange_connections() -> list[tuple[str, str, str, str]]:
     """The mechanical wiring: (source instance, output, target instance, input).
 
-    ``shaft_torques`` names the Shaft outputs feeding the gearbox's carrier
-    and the load (the same torque, one variable per flange if the Shaft
-    declares one per port).
+    The Shaft's one ``torque`` feeds both its flanges' partners (the
+    gearbox's carrier and the load): an output may feed any number of inputs.
     """
     return [
         ("motor", "speed", "gearbox", "input_speed"),
         ("gearbox", "sun_torque", "motor", "load_torque"),
         ("gearbox", "carrier_speed", "shaft", "speed_a"),
         ("load", "speed", "shaft", "speed_b"),
-        ("shaft", shaft_torques[0], "gearbox", "load_torque"),
-        ("shaft", shaft_torques[1], "load", "shaft_torque"),
+        ("shaft", "torque", "gearbox", "load_torque"),
+        ("shaft", "torque", "load", "shaft_torque"),
     ]
 
 
@@ -133,8 +132,11 @@ class DrivetrainScenario:
                 problems.append(f"step must be a whole number of nanoseconds (libcosim's clock), got {self.step!r} s")
             if duration_ok and abs(self.duration / self.step - round(self.duration / self.step)) > 1e-9 * self.duration / self.step:
                 problems.append(f"duration must be a whole number of steps of {self.step!r} s, got {self.duration!r} s")
-        if isinstance(self.frame_size, bool) or not isinstance(self.frame_size, int) or self.frame_size < 1:
+        frame_ok = not isinstance(self.frame_size, bool) and isinstance(self.frame_size, int) and self.frame_size >= 1
+        if not frame_ok:
             problems.append(f"frame_size must be an integer >= 1 (samples per step), got {self.frame_size!r}")
+        if not isinstance(self.antialias, bool):
+            problems.append(f"antialias must be True or False, got {self.antialias!r}")
         if self.target_speed is not None:
             number("target_speed", self.target_speed, "a finite number >= 0 (rad/s)", lambda v: v >= 0)
         number("ramp_time", self.ramp_time, "a finite number > 0 (s)", lambda v: v > 0)
@@ -145,7 +147,7 @@ class DrivetrainScenario:
         ):
             if duration_ok and self.steady_window > self.duration:
                 problems.append(f"steady_window must be <= duration ({self.duration!r} s), got {self.steady_window!r} s")
-        if self.frame_size == 1 and self.antialias is True:
+        if frame_ok and self.frame_size == 1 and self.antialias:
             problems.append(
                 "frame_size 1 with antialias: the K = 1 gearbox delays carrier_speed with its acquisition, which "
                 "a drive train must not read; use frames (frame_size >= 2) or antialias off"

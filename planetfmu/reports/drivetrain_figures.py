@@ -24,9 +24,12 @@ __all__ = ["draw_drivetrain", "read_table"]
 def read_table(path) -> dict[str, np.ndarray]:
     """A CSV file of this project (a header line, numbers) by column."""
     path = Path(path)
-    header = path.read_text(encoding="utf-8").split("\n", 1)[0].split(",")
+    header, _, body = path.read_text(encoding="utf-8").partition("\n")
+    columns = header.split(",")
+    if not body.strip():  # a run stopped before its first row: the columns, empty
+        return {name: np.zeros(0) for name in columns}
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return dict(zip(header, data.T))
+    return dict(zip(columns, data.T))
 
 
 def draw_drivetrain(gearset: GearSet, scenario: DrivetrainScenario, out_dir) -> list[Path]:

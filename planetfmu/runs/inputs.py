@@ -160,8 +160,7 @@ class InputSchedule:
         speed = columns.get("input_speed", np.full(n, defaults.operation.input_speed))
         torque = columns.get("input_torque", np.full(n, defaults.operation.input_torque))
         if "load_torque" in columns:
-            g = defaults.geometry
-            torque = columns["load_torque"] * g.sun_teeth / (g.sun_teeth + g.ring_teeth)  # as the FMU computes it
+            torque = defaults.geometry.sun_torque_of_load(columns["load_torque"])  # as the FMU computes it
         try:
             return cls(columns["time"], speed, torque, interpolation)
         except InputError as error:
