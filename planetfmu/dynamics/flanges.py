@@ -142,6 +142,9 @@ class FlangeMap:
         g = gearset.geometry
         layout = ChannelLayout(g.planets)
         self._sun, self._ring = layout.sun_mesh_force, layout.ring_mesh_force
+        self._weights = np.zeros((layout.count, 2))  # channel -> (sun sum, ring sum)
+        self._weights[self._sun, 0] = 1.0
+        self._weights[self._ring, 1] = 1.0
         self.sun_base_radius = g.base_radius(g.sun_pitch_radius)  # m
         self.ring_base_radius = g.base_radius(g.ring_pitch_radius)  # m
         self.equivalent_inertia = rigid_inertia(gearset).total  # kg*m^2
@@ -163,5 +166,8 @@ class FlangeMap:
         return sun, ring
 
     def sums(self, values: np.ndarray) -> np.ndarray:
-        """The summed sun-mesh and ring-mesh forces (N) of engine output rows ``values`` (..., channels): (..., 2)."""
-        return np.stack([values[..., self._sun].sum(axis=-1), values[..., self._ring].sum(axis=-1)], axis=-1)
+        """The summed sun-mesh and ring-mesh forces (N) of engine output rows ``values`` (..., channels): (..., 2).
+
+        Columns past the public channels (an engine's internal ones) are ignored.
+        """
+        return values[..., : self._weights.shape[0]] @ self._weights

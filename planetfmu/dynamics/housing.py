@@ -32,9 +32,11 @@ measures it against finer intervals.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .channels import ChannelLayout
+from .channels import RING_MOTION, ChannelLayout
 
 __all__ = ["rotating_frame_acceleration", "rotate", "fixed_frame_acceleration"]
 
@@ -78,4 +80,33 @@ def fixed_frame_acceleration(values, carrier_angle, carrier_speed, carrier_accel
     row (rad): the rows' instants for point values, the intervals' centres
     for interval means (the module's notes bound that approximation).
     """
+    if np.ndim(carrier_speed) == 0 and np.ndim(carrier_acceleration) == 0:
+        if np.ndim(values) == 1 and np.ndim(carrier_angle) == 0:
+            return _one_row(values, float(carrier_angle), float(carrier_speed), float(carrier_acceleration))
+        return _rows_at_one_speed(values, carrier_angle, float(carrier_speed), float(carrier_acceleration))
     return rotate(rotating_frame_acceleration(values, carrier_speed, carrier_acceleration), carrier_angle)
+
+
+def _rows_at_one_speed(values, angles, omega: float, rate: float) -> np.ndarray:
+    """:func:`fixed_frame_acceleration` of rows (K, channels) at one carrier speed, in few numpy calls:
+    w = (x'', y'') + (x, y, x', y') @ A with A the rotating-frame terms' matrix."""
+    values = np.asarray(values, dtype=float)
+    count = values.shape[-1] - len(RING_MOTION)
+    terms = np.array([[-omega**2, rate], [-rate, -omega**2], [0.0, 2 * omega], [-2 * omega, 0.0]])
+    w = values[..., :2] + values[..., count:count + 4] @ terms
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.empty(w.shape)
+    out[..., 0] = c * w[..., 0] - s * w[..., 1]
+    out[..., 1] = s * w[..., 0] + c * w[..., 1]
+    return out
+
+
+def _one_row(values, angle: float, omega: float, rate: float) -> np.ndarray:
+    """:func:`fixed_frame_acceleration` of one row with plain floats: a co-simulation step's sample, where
+    numpy's per-call cost would be most of the work."""
+    count = len(values) - len(RING_MOTION)
+    x, y, vx, vy = (float(v) for v in values[count:count + 4])
+    wx = float(values[0]) - 2 * omega * vy - omega**2 * x - rate * y
+    wy = float(values[1]) + 2 * omega * vx - omega**2 * y + rate * x
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * wx - s * wy, s * wx + c * wy])

@@ -519,7 +519,7 @@ class GearboxStream:
             return None
         # The filter's centre is D steps back: report that instant's angle and speed; the torques are this step's.
         angle, speed = history[0]
-        torques = self._torques(self._flanges.sums(means.mean(axis=0)), (previous, engine.input_speed), step_size)
+        torques = self._torques(self._flanges.sums(means).mean(axis=0), (previous, engine.input_speed), step_size)
         return StreamOutputs(angle, speed, values[0], fixed[0], torques=torques)
 
     def _torques(self, force_sums, speeds: tuple[float, float], step_size: float) -> tuple[float, float]:
