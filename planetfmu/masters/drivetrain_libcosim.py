@@ -130,7 +130,7 @@ class _Execution:
         from libcosimpy.CosimManipulator import CosimManipulator
         from libcosimpy.CosimObserver import CosimObserver
 
-        from .libcosim_master import load_execution
+        from .libcosim_master import load_execution, slave_tables
 
         log_output_level(CosimLogLevel.WARNING)
         self.execution = load_execution(structure, "the drivetrain")
@@ -139,11 +139,7 @@ class _Execution:
         self._real = CosimVariableType.REAL
         try:
             execution = self.execution
-            self.slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
-            self.refs = {
-                slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-                for slave, index in self.slaves.items()
-            }
+            self.slaves, self.refs = slave_tables(execution)
             self.observer = CosimObserver.create_time_series(buffer_size=buffer_size)
             execution.add_observer(self.observer)
             for name in INSTANCES:

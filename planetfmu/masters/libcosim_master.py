@@ -259,6 +259,16 @@ def load_execution(structure: bytes, what: str):
         shutil.rmtree(private, ignore_errors=True)
 
 
+def slave_tables(execution) -> tuple[dict, dict]:
+    """(instance name -> slave index, instance name -> {variable name: value reference}) of an execution."""
+    slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+    refs = {
+        slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+        for slave, index in slaves.items()
+    }
+    return slaves, refs
+
+
 class _System:
     """One libcosim execution of the chain: load, observe, drive the inputs, step, release.
 
@@ -289,11 +299,7 @@ class _System:
         self.observer = self.override = None
         try:
             execution = self.execution
-            self.slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
-            self.refs = {
-                slave: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-                for slave, index in self.slaves.items()
-            }
+            self.slaves, self.refs = slave_tables(execution)
             gearbox = self.slaves["gearbox"]
             self.observer = CosimObserver.create_time_series(buffer_size=buffer_size)
             execution.add_observer(self.observer)
