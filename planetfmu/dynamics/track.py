@@ -696,6 +696,21 @@ class ModalTrack:
 
     def step(self, duration: float, input_speed: float, input_torque: float) -> np.ndarray:
         """:meth:`Engine.step <planetfmu.dynamics.engine.Engine.step>` on this track's modal data."""
+        return self._step(duration, input_speed, input_torque, sums=False)[0]
+
+    def step_with_sums(self, duration: float, input_speed: float, input_torque: float) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step`, and the means over the step of the summed sun-mesh and ring-mesh forces (N).
+
+        The same end state and outputs as :meth:`step` (the same products in
+        the same order).  Within a segment every mode evolves as exp(lam*t),
+        so its integral over a piece is (z_end - z_start)/lam, from the states
+        the step computes anyway; a mode with lam = 0 (an exciter at rest)
+        integrates to width*z.
+        """
+        return self._step(duration, input_speed, input_torque, sums=True)
+
+    def _step(self, duration: float, input_speed: float, input_torque: float, *, sums: bool) -> tuple:
+        """One step: (outputs at its end, the mean force sums over it or None)."""
         _check_finite("duration", duration)
         if duration < 0:
             raise InputError(f"duration must be >= 0 s, got {duration!r}")
@@ -703,8 +718,26 @@ class ModalTrack:
         dyn, torque = self._dyn, self._torque
         f = dyn.mesh_frequency
         k, c, z = self._segment, self._cycle, self._z
+        piece = None
+        if sums:
+            rows, static = dyn.force_sum_rows()
+            if duration == 0:
+                return self.outputs(), (rows[k] @ z).real + static[k] * torque
+            scaled, resting = _sum_rows_over_lam(dyn)
+
+            def piece(k, z, z_end, width):
+                if resting[k]:
+                    lam = dyn.lam[k]
+                    integral = np.where(lam == 0, width * z, (z_end - z) / np.where(lam == 0, 1.0, lam))
+                    return (rows[k] @ integral).real + static[k] * (torque * width)
+                return (scaled[k] @ (z_end - z)).real + static[k] * (torque * width)
+
+        total = 0.0
         if f == 0:
-            z = np.exp(dyn.lam[k] * duration) * z
+            z_end = np.exp(dyn.lam[k] * duration) * z
+            if piece:
+                total = piece(k, z, z_end, duration)
+            z = z_end
         else:
             S = self.schedule.segments
             phase0 = self.phase
@@ -718,77 +751,29 @@ class ModalTrack:
                     grow = np.exp(dyn.lam[k] * duration)
                     if len(dyn.step_growth) < _STEP_CACHE_SIZE:  # variable steps must not grow it
                         dyn.step_growth[key] = grow
-                z = grow * z
+                z_end = grow * z
+                if piece:
+                    total = piece(k, z, z_end, duration)
+                z = z_end
             else:
                 elapsed = (phase0 - self._segment_start(c, k)) / f
-                while start_next <= end_phase:
-                    z = _cross(dyn, k, z, elapsed, torque)
-                    k, c, elapsed, last = k_next, c_next, 0.0, start_next
-                    k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
-                    start_next = self._segment_start(c_next, k_next)
-                z = np.exp(dyn.lam[k] * (duration - (last - phase0) / f)) * z
-        self._segment, self._cycle, self._z = k, c, z
-        self._advance_clock(f, duration)
-        return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque
-
-    def step_with_sums(self, duration: float, input_speed: float, input_torque: float) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`step`, and the means over the step of the summed sun-mesh and ring-mesh forces (N).
-
-        The same end state and outputs as :meth:`step` (the same products in
-        the same order).  Within a segment every mode evolves as exp(lam*t),
-        so its integral over a piece is (z_end - z_start)/lam, from the states
-        the step computes anyway; a mode with lam = 0 (an exciter at rest)
-        integrates to width*z.
-        """
-        _check_finite("duration", duration)
-        if duration < 0:
-            raise InputError(f"duration must be >= 0 s, got {duration!r}")
-        self._hold_inputs(input_speed, input_torque)
-        dyn, torque = self._dyn, self._torque
-        rows, static = dyn.force_sum_rows()
-        scaled, resting = _sum_rows_over_lam(dyn)
-        f = dyn.mesh_frequency
-        k, c, z = self._segment, self._cycle, self._z
-        if duration == 0:
-            return self.outputs(), (rows[k] @ z).real + static[k] * torque
-
-        def piece(k, z, z_end, width):
-            if resting[k]:
-                lam = dyn.lam[k]
-                integral = np.where(lam == 0, width * z, (z_end - z) / np.where(lam == 0, 1.0, lam))
-                return (rows[k] @ integral).real + static[k] * (torque * width)
-            return (scaled[k] @ (z_end - z)).real + static[k] * (torque * width)
-
-        if f == 0:
-            z_end = np.exp(dyn.lam[k] * duration) * z
-            total, z = piece(k, z, z_end, duration), z_end
-        else:
-            S = self.schedule.segments
-            phase0 = self.phase
-            end_phase = phase0 + f * duration
-            k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
-            start_next = self._segment_start(c_next, k_next)
-            if start_next > end_phase:
-                grow = dyn.step_growth.get((k, duration))
-                z_end = (np.exp(dyn.lam[k] * duration) if grow is None else grow) * z
-                total, z = piece(k, z, z_end, duration), z_end
-            else:
-                elapsed = (phase0 - self._segment_start(c, k)) / f
-                total = 0.0
                 while start_next <= end_phase:
                     width = dyn.durations[k] - elapsed
-                    z_end = np.exp(dyn.lam[k] * width) * z  # as _cross does
-                    total = total + piece(k, z, z_end, width)
+                    z_end = np.exp(dyn.lam[k] * width) * z  # to the segment's end, then across the switch
+                    if piece:
+                        total = total + piece(k, z, z_end, width)
                     z = dyn.trans[k] @ z_end + dyn.trans_offset[k] * torque
                     k, c, elapsed, last = k_next, c_next, 0.0, start_next
                     k_next, c_next = (k + 1, c) if k + 1 < S else (0, c + 1)
                     start_next = self._segment_start(c_next, k_next)
                 width = duration - (last - phase0) / f
                 z_end = np.exp(dyn.lam[k] * width) * z
-                total, z = total + piece(k, z, z_end, width), z_end
+                if piece:
+                    total = total + piece(k, z, z_end, width)
+                z = z_end
         self._segment, self._cycle, self._z = k, c, z
         self._advance_clock(f, duration)
-        return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque, total / duration
+        return (dyn.out_modal[k] @ z).real + dyn.out_eq[k] * torque, (total / duration if piece else None)
 
     def step_means(self, duration: float, input_speed: float, input_torque: float, intervals: int) -> np.ndarray:
         """:meth:`Engine.step_means <planetfmu.dynamics.engine.Engine.step_means>` on this track's modal data."""
