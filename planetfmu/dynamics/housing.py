@@ -80,7 +80,10 @@ def fixed_frame_acceleration(values, carrier_angle, carrier_speed, carrier_accel
     row (rad): the rows' instants for point values, the intervals' centres
     for interval means (the module's notes bound that approximation).
     """
-    if np.ndim(carrier_speed) == 0 and np.ndim(carrier_acceleration) == 0:
+    one_speed = (isinstance(carrier_speed, float) or np.ndim(carrier_speed) == 0) and (
+        isinstance(carrier_acceleration, float) or np.ndim(carrier_acceleration) == 0
+    )
+    if one_speed:
         if np.ndim(values) == 1 and np.ndim(carrier_angle) == 0:
             return _one_row(values, float(carrier_angle), float(carrier_speed), float(carrier_acceleration))
         return _rows_at_one_speed(values, carrier_angle, float(carrier_speed), float(carrier_acceleration))

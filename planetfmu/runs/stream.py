@@ -182,6 +182,7 @@ class GearboxStream:
         self._angles = np.zeros(0)  # K > 1 with antialias: angles of the last D sample instants (rad)
         self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
         self._flanges = FlangeMap(gearset)
+        self._centres: tuple = (None, None)  # (intervals, step) and the intervals' centres (.._interval_centres)
 
     @property
     def time(self) -> float:
@@ -513,14 +514,22 @@ class GearboxStream:
         history.append((engine.carrier_angle, omega))
         values = fir[0].push(means[:, : self._public])
         # Each internal mean rotated by the carrier angle at its centre, before the FIR (.housing).
-        centres = start_angle + omega * ((np.arange(intervals) + 0.5) * (step_size / intervals))
+        centres = start_angle + omega * self._interval_centres(intervals, step_size)
         fixed = fir[1].push(fixed_frame_acceleration(means, centres, omega))
         if values.shape[0] == 0:
             return None
         # The filter's centre is D steps back: report that instant's angle and speed; the torques are this step's.
         angle, speed = history[0]
-        torques = self._torques(self._flanges.sums(means).mean(axis=0), (previous, engine.input_speed), step_size)
+        sums = self._flanges.sums(means.sum(axis=0)) / intervals  # the step's mean: equal intervals
+        torques = self._torques(sums, (previous, engine.input_speed), step_size)
         return StreamOutputs(angle, speed, values[0], fixed[0], torques=torques)
+
+    def _interval_centres(self, intervals: int, step_size: float) -> np.ndarray:
+        """Centres of a step's equal acquisition intervals from its start (s), kept for the run's one step."""
+        key = (intervals, step_size)
+        if self._centres[0] != key:
+            self._centres = (key, (np.arange(intervals) + 0.5) * (step_size / intervals))
+        return self._centres[1]
 
     def _torques(self, force_sums, speeds: tuple[float, float], step_size: float) -> tuple[float, float]:
         """(sun_torque, ring_torque) of a step (N*m) from its mean force sums (N) and the sun speeds before and in it (rad/s)."""
