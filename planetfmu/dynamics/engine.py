@@ -606,46 +606,33 @@ class Engine:
             return self._tracks[0].advance(duration, sample_times=sample_times, mean_edges=mean_edges, force_sums=force_sums)
         if mean_edges is not None:
             return self._advance_means(duration, mean_edges)
-        if force_sums:
-            return self._sample_with_sums(duration, sample_times)
-        parts = []
-        for start, length in self._walk(duration):
-            if len(self._tracks) == 1 and self._block_left == math.inf:
-                length = duration - start  # gone exact: the rest in one call
-            if sample_times is None:
-                for track in self._tracks:
-                    track.advance(length)
-            else:
-                inside = _inside(sample_times, start, length)
-                samples = [track.advance(length, sample_times=inside) for track in self._tracks]
-                if inside is not None:
-                    parts.append(Samples(samples[0].times, samples[0].carrier_angle, self._blend([s.values for s in samples])))
-            self._after_piece(length)
-            if start + length >= duration:
-                break
-        if sample_times is None:
-            return None
-        return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
+        return self._sample_across_blocks(duration, sample_times, force_sums)
 
-    def _sample_with_sums(self, duration: float, sample_times) -> tuple:
-        """:meth:`advance` with ``force_sums`` across block ends: (Samples or None, the call's mean force sums)."""
+    def _sample_across_blocks(self, duration: float, sample_times, force_sums: bool):
+        """:meth:`advance` with point samples (or none) across block ends: Samples or None, and with
+        ``force_sums`` the pair (that, the call's mean force sums)."""
         parts, total = [], np.zeros(2)
         for start, length in self._walk(duration):
             if len(self._tracks) == 1 and self._block_left == math.inf:
                 length = duration - start  # gone exact: the rest in one call
             inside = None if sample_times is None else _inside(sample_times, start, length)
-            results = [track.advance(length, sample_times=inside, force_sums=True) for track in self._tracks]
+            results = [track.advance(length, sample_times=inside, force_sums=force_sums) for track in self._tracks]
+            samples = [r[0] for r in results] if force_sums else results
             if inside is not None:
-                first = results[0][0]
-                parts.append(Samples(first.times, first.carrier_angle, self._blend([r[0].values for r in results])))
-            total += self._blend([r[1] for r in results]) * length
+                parts.append(Samples(samples[0].times, samples[0].carrier_angle, self._blend([s.values for s in samples])))
+            if force_sums:
+                total += self._blend([r[1] for r in results]) * length
             self._after_piece(length)
             if start + length >= duration:
                 break
-        mean = total / duration if duration > 0 else self._blend([t.advance(0.0, force_sums=True)[1] for t in self._tracks])
-        if not parts:
-            return None, mean
-        return Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values"))), mean
+        record = None
+        if parts:
+            record = Samples(*(np.concatenate([getattr(p, name) for p in parts]) for name in ("times", "carrier_angle", "values")))
+        if not force_sums:
+            return record
+        if duration > 0:
+            return record, total / duration
+        return record, self._blend([t.advance(0.0, force_sums=True)[1] for t in self._tracks])
 
     def _advance_means(self, duration: float, edges: np.ndarray) -> Samples:
         """Means over ``edges`` across block ends: the means of the pieces, weighted by their widths."""

@@ -27,18 +27,9 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .system_files import SSD_NAMESPACES, _pretty, osp_root
+from .system_files import _pretty, osp_root, parameter_set, ssd_document, typed_value
 
 __all__ = ["drivetrain_osp_structure", "drivetrain_ssd", "write_drivetrain_package", "typed_value"]
-
-
-def typed_value(value) -> tuple[str, str]:
-    """(FMI type, text) of a start value: bool -> Boolean, int -> Integer, else Real."""
-    if isinstance(value, bool):
-        return "Boolean", "true" if value else "false"
-    if isinstance(value, int):
-        return "Integer", str(value)
-    return "Real", repr(float(value))
 
 
 def drivetrain_osp_structure(
@@ -84,7 +75,7 @@ def drivetrain_osp_structure(
 
 
 def drivetrain_ssd(files: dict[str, str], connections, connectors: dict[str, list[tuple[str, str]]]) -> bytes:
-    """The SystemStructure.ssd of the drivetrain package.
+    """The SystemStructure.ssd of the drivetrain package (:func:`.system_files.ssd_document`).
 
     Parameters
     ----------
@@ -94,40 +85,7 @@ def drivetrain_ssd(files: dict[str, str], connections, connectors: dict[str, lis
     connectors : dict
         Instance -> [(variable, "input" | "output")] to declare (Real).
     """
-    for prefix, uri in SSD_NAMESPACES.items():
-        ET.register_namespace(prefix, uri)
-    d = lambda tag: f"{{{SSD_NAMESPACES['ssd']}}}{tag}"  # noqa: E731
-    c = lambda tag: f"{{{SSD_NAMESPACES['ssc']}}}{tag}"  # noqa: E731
-    root = ET.Element(d("SystemStructureDescription"), version="1.0", name="Drivetrain")
-    system = ET.SubElement(root, d("System"), name="drivetrain")
-    elements = ET.SubElement(system, d("Elements"))
-    for name, file_name in files.items():
-        component = ET.SubElement(
-            elements, d("Component"), name=name, source=f"resources/{file_name}", type="application/x-fmu-sharedlibrary"
-        )
-        declared = ET.SubElement(component, d("Connectors"))
-        for variable, kind in connectors.get(name, []):
-            connector = ET.SubElement(declared, d("Connector"), name=variable, kind=kind)
-            ET.SubElement(connector, c("Real"))
-        bindings = ET.SubElement(component, d("ParameterBindings"))
-        ET.SubElement(bindings, d("ParameterBinding"), source=f"resources/{name}.ssv")
-    links = ET.SubElement(system, d("Connections"))
-    for a, output, b, target in connections:
-        ET.SubElement(links, d("Connection"), startElement=a, startConnector=output, endElement=b, endConnector=target)
-    ET.SubElement(root, d("DefaultExperiment"), startTime="0.0")
-    return _pretty(root)
-
-
-def _parameter_set(values: dict) -> bytes:
-    ET.register_namespace("ssv", SSD_NAMESPACES["ssv"])
-    q = lambda tag: f"{{{SSD_NAMESPACES['ssv']}}}{tag}"  # noqa: E731
-    root = ET.Element(q("ParameterSet"), version="1.0", name="planetfmu")
-    parameters = ET.SubElement(root, q("Parameters"))
-    for name, value in values.items():
-        kind, text = typed_value(value)
-        parameter = ET.SubElement(parameters, q("Parameter"), name=name)
-        ET.SubElement(parameter, q(kind), value=text)
-    return _pretty(root)
+    return ssd_document("Drivetrain", "drivetrain", files, connections, connectors)
 
 
 def write_drivetrain_package(path: Path, fmus: dict[str, Path], ssd: bytes, start_values: dict[str, dict]) -> Path:
@@ -140,5 +98,5 @@ def write_drivetrain_package(path: Path, fmus: dict[str, Path], ssd: bytes, star
         archive.writestr("SystemStructure.ssd", ssd)
         for name, fmu in fmus.items():
             archive.write(fmu, f"resources/{Path(fmu).name}")
-            archive.writestr(f"resources/{name}.ssv", _parameter_set(start_values.get(name, {})))
+            archive.writestr(f"resources/{name}.ssv", parameter_set(start_values.get(name, {})))
     return path

@@ -44,7 +44,10 @@ from .variables import (
 from ..dynamics.channels import ChannelLayout
 from ..signals.sensor import COUPLINGS
 
-__all__ = ["write_system_files", "osp_structure", "check_nanosecond_step", "SSD_NAMESPACES"]
+__all__ = [
+    "write_system_files", "osp_structure", "osp_root", "check_nanosecond_step", "SSD_NAMESPACES", "parameter_set",
+    "ssd_document", "typed_value",
+]
 
 SSD_NAMESPACES = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -124,30 +127,73 @@ def _osp_structure(coupling, planets, step_size, antialias, gearbox_source=None,
     return _pretty(root)
 
 
-def _parameter_set(specs: list[VariableSpec], overrides: dict) -> bytes:
-    """One component's parameters (names as the FMU's variables) as an .ssv document."""
+def typed_value(value) -> tuple[str, str]:
+    """(FMI type, text) of a start value: bool -> Boolean, int -> Integer, else Real."""
+    if isinstance(value, bool):
+        return "Boolean", "true" if value else "false"
+    if isinstance(value, int):
+        return "Integer", str(value)
+    return "Real", repr(float(value))
+
+
+def parameter_set(values: dict) -> bytes:
+    """One component's start values {variable: value} (Python bool, int or float) as an .ssv document."""
     ET.register_namespace("ssv", SSD_NAMESPACES["ssv"])
     q = lambda tag: f"{{{SSD_NAMESPACES['ssv']}}}{tag}"  # noqa: E731
     root = ET.Element(q("ParameterSet"), version="1.0", name="planetfmu")
     parameters = ET.SubElement(root, q("Parameters"))
-    for spec in specs:
-        if spec.causality != "parameter":
-            continue
-        value = overrides.get(spec.name, spec.start)
-        parameter = ET.SubElement(parameters, q("Parameter"), name=spec.name)
-        text = {"Real": repr(float(value)), "Integer": str(int(value)), "Boolean": "true" if value else "false"}
-        ET.SubElement(parameter, q(spec.type), value=text[spec.type])
+    for name, value in values.items():
+        kind, text = typed_value(value)
+        parameter = ET.SubElement(parameters, q("Parameter"), name=name)
+        ET.SubElement(parameter, q(kind), value=text)
     return _pretty(root)
 
 
-def _ssd(gearset: GearSet, coupling: str, frame_size: int = 1) -> bytes:
+def _parameter_set(specs: list[VariableSpec], overrides: dict) -> bytes:
+    """One component's parameters (names as the FMU's variables) as an .ssv document."""
+    return parameter_set({s.name: overrides.get(s.name, s.start) for s in specs if s.causality == "parameter"})
+
+
+def ssd_document(name: str, system_name: str, files: dict[str, str], connections, connectors: dict) -> bytes:
+    """A SystemStructure.ssd: one component per FMU, each bound to its resources/<component>.ssv.
+
+    Parameters
+    ----------
+    name, system_name : str
+        The document's and its system's names.
+    files : dict
+        Component -> FMU file name inside the package's resources/.
+    connections : iterable of (component, output, component, input)
+    connectors : dict
+        Component -> [(variable, "input" | "output")] to declare (Real).
+    """
     for prefix, uri in SSD_NAMESPACES.items():
         ET.register_namespace(prefix, uri)
     d = lambda tag: f"{{{SSD_NAMESPACES['ssd']}}}{tag}"  # noqa: E731
     c = lambda tag: f"{{{SSD_NAMESPACES['ssc']}}}{tag}"  # noqa: E731
-    root = ET.Element(d("SystemStructureDescription"), version="1.0", name=f"PlanetaryChain_{coupling}")
-    system = ET.SubElement(root, d("System"), name="chain")
+    root = ET.Element(d("SystemStructureDescription"), version="1.0", name=name)
+    system = ET.SubElement(root, d("System"), name=system_name)
     elements = ET.SubElement(system, d("Elements"))
+    for component_name, file_name in files.items():
+        component = ET.SubElement(
+            elements, d("Component"), name=component_name, source=f"resources/{file_name}",
+            type="application/x-fmu-sharedlibrary",
+        )
+        declared = ET.SubElement(component, d("Connectors"))
+        for variable, kind in connectors.get(component_name, []):
+            connector = ET.SubElement(declared, d("Connector"), name=variable, kind=kind)
+            ET.SubElement(connector, c("Real"))
+        # Bound per component (libcosim ignores system-level bindings).
+        bindings = ET.SubElement(component, d("ParameterBindings"))
+        ET.SubElement(bindings, d("ParameterBinding"), source=f"resources/{component_name}.ssv")
+    links = ET.SubElement(system, d("Connections"))
+    for a, output, b, target in connections:
+        ET.SubElement(links, d("Connection"), startElement=a, startConnector=output, endElement=b, endConnector=target)
+    ET.SubElement(root, d("DefaultExperiment"), startTime="0.0")
+    return _pretty(root)
+
+
+def _ssd(gearset: GearSet, coupling: str, frame_size: int = 1) -> bytes:
     n = gearset.geometry.planets
     pairs = frame_connections(coupling, n, frame_size)
     sensor_outputs = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
@@ -156,27 +202,13 @@ def _ssd(gearset: GearSet, coupling: str, frame_size: int = 1) -> bytes:
     else:
         gearbox_outputs = frame_names(ChannelLayout(n).names + list(FRAME_CHANNELS) + list(FIXED_FRAME), frame_size)
         sensor_outputs = frame_names(sensor_outputs, frame_size)
-    for name, source, kinds in (
-        (GEARBOX, f"resources/{fmu_file_name('PlanetaryGearbox', frame_size)}", [(n, "output") for n in gearbox_outputs]),
-        (
-            SENSOR,
-            f"resources/{fmu_file_name('RingSensor', frame_size)}",
-            [(target, "input") for _, target in pairs] + [(name, "output") for name in sensor_outputs],
-        ),
-    ):
-        component = ET.SubElement(elements, d("Component"), name=name, source=source, type="application/x-fmu-sharedlibrary")
-        connectors = ET.SubElement(component, d("Connectors"))
-        for variable, kind in kinds:
-            connector = ET.SubElement(connectors, d("Connector"), name=variable, kind=kind)
-            ET.SubElement(connector, c("Real"))
-        # Bound per component (libcosim ignores system-level bindings).
-        bindings = ET.SubElement(component, d("ParameterBindings"))
-        ET.SubElement(bindings, d("ParameterBinding"), source=f"resources/{name}.ssv")
-    links = ET.SubElement(system, d("Connections"))
-    for source, target in pairs:
-        ET.SubElement(links, d("Connection"), startElement=GEARBOX, startConnector=source, endElement=SENSOR, endConnector=target)
-    ET.SubElement(root, d("DefaultExperiment"), startTime="0.0")
-    return _pretty(root)
+    connectors = {
+        GEARBOX: [(name, "output") for name in gearbox_outputs],
+        SENSOR: [(target, "input") for _, target in pairs] + [(name, "output") for name in sensor_outputs],
+    }
+    files = {GEARBOX: fmu_file_name("PlanetaryGearbox", frame_size), SENSOR: fmu_file_name("RingSensor", frame_size)}
+    connections = [(GEARBOX, source, SENSOR, target) for source, target in pairs]
+    return ssd_document(f"PlanetaryChain_{coupling}", "chain", files, connections, connectors)
 
 
 def write_system_files(
