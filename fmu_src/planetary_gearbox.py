@@ -44,8 +44,8 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi2Slave):
         self._specs = fmi.gearbox_variables(self._base, self._frame_size)
         fmi.register(self, self._specs, pythonfmu)
         self._channels = fmi.output_names(self._base.geometry.planets)  # the engine's channels, in its order
-        # K > 1: the frame variables in the order fmi.frame_outputs gives their values
-        self._frame_names = fmi.frame_names(self._channels + list(fmi.FRAME_CHANNELS), self._frame_size)
+        if self._frame_size > 1:  # the (channels + carrier_angle_frame, K) view of the frame buffer
+            self._frame_block = self._frames.block(self._channels + list(fmi.FRAME_CHANNELS), self._frame_size)
         self._stream = None
         self._start_time = 0.0
 
@@ -62,7 +62,7 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi2Slave):
             self._publish(out)
         else:
             self.acquisition_delay_samples = self._stream.delay_samples
-            self.__dict__.update(zip(self._frame_names, fmi.initial_frame_outputs(out, self._frame_size)))
+            fmi.write_initial_frame(self._frame_block, out)
 
     def _get_fmu_state(self):
         state = super()._get_fmu_state()
@@ -73,4 +73,4 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi2Slave):
         if self._frame_size == 1:
             self.__dict__.update(zip(self._channels, out.values.tolist()))
         else:
-            self.__dict__.update(zip(self._frame_names, fmi.frame_outputs(out)))
+            fmi.write_frame(self._frame_block, out)

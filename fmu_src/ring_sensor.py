@@ -21,7 +21,6 @@ fmi = importlib.import_module(LIBRARY + ".fmi.variables")
 slaves = importlib.import_module(LIBRARY + ".fmi.slaves")  # the logic both FMI versions share
 guard = importlib.import_module(LIBRARY + ".fmi.pythonfmu_guard")
 access = importlib.import_module(LIBRARY + ".fmi.pythonfmu_access")
-np = importlib.import_module("numpy")
 
 NOT_INITIALISED = slaves.not_initialised("RingSensor", "fmi2")
 
@@ -43,17 +42,15 @@ class RingSensor(slaves.RingSensorSlave, Fmi2Slave):
         fmi.register(self, self._specs, pythonfmu)
         self._inputs = [f"v_{i}" for i in range(1, self.planets + 1)]
         self._mf_names = [f"mf_{i}" for i in range(1, self.planets + 1)]
-        if K > 1:  # frame variables, each name's K samples together
-            self._angle_frame = fmi.frame_names(["carrier_angle"], K)
-            self._input_frame = fmi.frame_names(self._inputs, K)
-            self._output_frame = fmi.frame_names(["signal"] + self._mf_names, K)
+        if K > 1:  # views of the frame buffer, each name's K samples a row
+            self._angle_frame = self._frames.block(["carrier_angle"], K)[0]
+            self._input_frame = self._frames.block(self._inputs, K)
+            self._output_frame = self._frames.block(["signal"] + self._mf_names, K)
         self._sensor = None
 
     def _frame_inputs(self):
-        values = self.__dict__
-        angles = np.array([values[name] for name in self._angle_frame])
-        vibrations = np.array([values[name] for name in self._input_frame]).reshape(self.planets, self._frame_size).T
-        return angles, vibrations
+        return self._angle_frame.copy(), self._input_frame.T.copy()
 
     def _publish_frame(self, signal, mf):
-        self.__dict__.update(zip(self._output_frame, np.column_stack([signal, mf]).T.ravel().tolist()))
+        self._output_frame[0] = signal
+        self._output_frame[1:] = mf.T

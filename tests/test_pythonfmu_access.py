@@ -49,3 +49,84 @@ def test_what_the_fast_path_does_not_know_gets_pythonfmus_answer():
         with pytest.raises(TypeError):
             slave.set_real([0, 2], [1.0, 9.0])
     assert fast.c == plain.c == 3.0
+
+
+# Frame variables: registered by planetfmu.fmi.variables.register into one FrameBuffer, served by fancy index.
+
+from planetfmu.fmi.variables import VariableSpec, register  # noqa: E402
+
+K = 3
+
+
+def _frame_specs():
+    specs = [VariableSpec("gain", "Real", "parameter", "fixed", 2.0, "a scalar parameter", unit="1")]
+    specs += [VariableSpec(f"u[{k}]", "Real", "input", "continuous", float(k), "an input frame", unit="1")
+              for k in range(1, K + 1)]
+    specs += [VariableSpec("level", "Real", "output", "continuous", 0.0, "a scalar output", "calculated", unit="1")]
+    for name in ("y", "z"):
+        specs += [VariableSpec(f"{name}[{k}]", "Real", "output", "continuous", 0.0, "an output frame", "calculated",
+                               unit="1") for k in range(1, K + 1)]
+    return specs
+
+
+class FramesPlain(Fmi2Slave):
+    """Frames as pythonfmu sees them: each sample a variable (here backed by the buffer's getters and setters)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        register(self, _frame_specs(), pythonfmu)
+
+    def do_step(self, current_time, step_size):
+        block = self._frames.block(["y", "z"], K)
+        block[0] = self._frames.block(["u"], K)[0] * self.gain
+        block[1] = -block[0]
+        self.level = float(block[0].sum())
+        return True
+
+
+@vectorised_real_access
+class FramesFast(FramesPlain):
+    pass
+
+
+def test_frame_samples_live_in_the_buffer_and_read_as_pythonfmus_own_access():
+    plain, fast = FramesPlain(instance_name="plain"), FramesFast(instance_name="fast")
+    names = {var.name: vr for vr, var in fast.vars.items()}
+    assert "u[2]" not in fast.__dict__  # a buffer slot, not an attribute
+    request = [names[n] for n in ("z[3]", "gain", "u[1]", "level", "y[2]", "u[1]")]
+    inputs = [names[f"u[{k}]"] for k in range(1, K + 1)]
+    for step, values in enumerate(([0.5, -1.0, 4.0], [1.0, 2.0, 3.0])):
+        for slave in (plain, fast):
+            slave.set_real(inputs, values)
+            slave.do_step(float(step), 1.0)
+        # The same request twice (the kept plan), then a different one (a new plan).
+        assert fast.get_real(request) == fast.get_real(request) == plain.get_real(request)
+        assert fast.get_real(request[:2]) == plain.get_real(request[:2])
+    assert fast.get_real(request) == [-6.0, 2.0, 1.0, 12.0, 4.0, 1.0]
+    # A mixed write: a scalar attribute and frame slots in one call.
+    for slave in (plain, fast):
+        slave.set_real([names["gain"], names["u[3]"]], [10.0, 0.25])
+    assert fast.gain == 10.0 and fast._frames.values[fast._frames.slot["u[3]"]] == 0.25
+    assert fast.get_real(inputs) == plain.get_real(inputs) == [1.0, 2.0, 0.25]
+
+
+def test_fmu_state_saves_and_restores_frame_samples():
+    fast = FramesFast(instance_name="fast")
+    names = {var.name: vr for vr, var in fast.vars.items()}
+    inputs = [names[f"u[{k}]"] for k in range(1, K + 1)]
+    outputs = [names[f"{n}[{k}]"] for n in ("y", "z") for k in range(1, K + 1)]
+    fast.set_real(inputs, [1.0, 2.0, 3.0])
+    fast.do_step(0.0, 1.0)
+    saved, before = fast._get_fmu_state(), fast.get_real(inputs + outputs)
+    fast.set_real(inputs, [7.0, 8.0, 9.0])
+    fast.do_step(1.0, 1.0)
+    assert fast.get_real(inputs + outputs) != before
+    fast._set_fmu_state(saved)
+    assert fast.get_real(inputs + outputs) == before
+
+
+def test_a_block_must_be_contiguous():
+    fast = FramesFast(instance_name="fast")
+    assert fast._frames.block(["y", "z"], K).shape == (2, K)
+    with pytest.raises(ValueError, match="not contiguous"):
+        fast._frames.block(["u", "z"], K)  # y's frame sits between them

@@ -144,7 +144,13 @@ class GearboxSlave:
 
     def _publish_fixed(self, out):
         """Write the fixed-frame ring acceleration of ``out`` (docs/fmu.md): scalars, or frames ``name[k]``."""
-        self.__dict__.update(variables.fixed_frame_outputs(out, self._frame_size))
+        if self._frame_size == 1:
+            self.__dict__.update(variables.fixed_frame_outputs(out, 1))
+            return
+        block = self.__dict__.get("_fixed_block")
+        if block is None:  # the (2, K) view of the frame buffer, found once
+            block = self._fixed_block = self._frames.block(list(variables.FIXED_FRAME), self._frame_size)
+        variables.write_fixed_frame(block, out)
 
     def _before_step(self, current_time):
         """Called with the stream in place before it steps from ``current_time``."""

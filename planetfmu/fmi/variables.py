@@ -66,8 +66,9 @@ __all__ = [
     "fmu_file_name",
     "frame_size_from_resources",
     "frame_connections",
-    "frame_outputs",
-    "initial_frame_outputs",
+    "write_frame",
+    "write_initial_frame",
+    "write_fixed_frame",
     "check_frame_inputs",
     "FIXED_FRAME",
     "fixed_frame_outputs",
@@ -517,42 +518,47 @@ def frame_connections(coupling: str, planets: int, frame_size: int) -> list[tupl
     ]
 
 
-def frame_outputs(frame) -> list[float]:
-    """A :class:`~planetfmu.runs.stream.StreamFrame`'s samples in the order of :func:`frame_names`.
+def write_frame(block, frame) -> None:
+    """Write a :class:`~planetfmu.runs.stream.StreamFrame`'s samples into ``block``.
 
-    The engine channels (ChannelLayout order), then ``carrier_angle_frame``,
-    each channel's K samples together: the values of
-    ``frame_names(output_names(N) + FRAME_CHANNELS, K)``.
+    ``block`` is the (channels + 1, K) view of the gearbox's frame buffer
+    (:meth:`~.frame_buffer.FrameBuffer.block` of
+    ``output_names(N) + FRAME_CHANNELS``): the engine channels in
+    ChannelLayout order, then ``carrier_angle_frame``, a row each.
     """
-    import numpy as np
+    block[:-1] = frame.values.T
+    block[-1] = frame.carrier_angle_frame
 
-    return np.column_stack([frame.values, frame.carrier_angle_frame]).T.ravel().tolist()
+
+def write_initial_frame(block, outputs) -> None:
+    """Frame outputs before the first step: every sample of ``block`` (as :func:`write_frame`) holds the point
+    values of ``outputs`` (a :class:`~planetfmu.runs.stream.StreamOutputs`) at the start."""
+    block[:-1] = outputs.values[:, None]
+    block[-1] = outputs.carrier_angle
 
 
 def fixed_frame_outputs(out, frame_size: int) -> dict:
-    """The gearbox's fixed-frame outputs :data:`FIXED_FRAME` of a step, by FMI 2 variable name.
+    """The gearbox's fixed-frame outputs :data:`FIXED_FRAME` of a K = 1 step, by FMI 2 variable name.
 
-    ``out`` is a :class:`~planetfmu.runs.stream.StreamOutputs` (K = 1, or
-    the point values before the first step of a K > 1 build: every sample
-    holds them) or a :class:`~planetfmu.runs.stream.StreamFrame`.
+    ``out`` is a :class:`~planetfmu.runs.stream.StreamOutputs`.  A K > 1
+    build writes its frames with :func:`write_fixed_frame`.
+    """
+    import numpy as np
+
+    return dict(zip(FIXED_FRAME, np.atleast_2d(np.asarray(out.fixed, dtype=float))[0].tolist()))
+
+
+def write_fixed_frame(block, out) -> None:
+    """Write the fixed-frame outputs of ``out`` into ``block``, the (2, K) view of :data:`FIXED_FRAME`'s frames.
+
+    ``out`` is a :class:`~planetfmu.runs.stream.StreamFrame`, or the
+    :class:`~planetfmu.runs.stream.StreamOutputs` point values before the
+    first step (every sample then holds them).
     """
     import numpy as np
 
     fixed = np.atleast_2d(np.asarray(out.fixed, dtype=float))  # (samples, 2)
-    if frame_size == 1:
-        return dict(zip(FIXED_FRAME, fixed[0].tolist()))
-    fixed = np.broadcast_to(fixed, (frame_size, len(FIXED_FRAME)))
-    return dict(zip(frame_names(FIXED_FRAME, frame_size), fixed.T.ravel().tolist()))
-
-
-def initial_frame_outputs(outputs, frame_size: int) -> list[float]:
-    """Frame outputs before the first step: every sample holds ``outputs``' point values at the start.
-
-    ``outputs`` is a :class:`~planetfmu.runs.stream.StreamOutputs`; the
-    order is that of :func:`frame_outputs`.
-    """
-    values = list(outputs.values.tolist()) + [outputs.carrier_angle]
-    return [value for value in values for _ in range(frame_size)]
+    block[:] = fixed.T  # one row of samples broadcasts over K
 
 
 def check_frame_inputs(angles, vibrations) -> None:
@@ -772,12 +778,17 @@ def register(slave, specs: list[VariableSpec], pythonfmu) -> None:
 
     ``pythonfmu`` is the imported pythonfmu package of the calling slave.
     Calculated outputs hold their placeholder start until initialisation
-    computes them.  Units and bounds are not pythonfmu's business: the build
+    computes them.  Frame samples ``name[k]`` live in one
+    :class:`~.frame_buffer.FrameBuffer`, ``slave._frames``, instead of
+    attributes (the slave writes whole frames into it).  Units and bounds are not pythonfmu's business: the build
     adds them to modelDescription.xml (:func:`declarations`).
     """
+    from .frame_buffer import FrameBuffer, is_frame_name
+
     kinds = {"Real": pythonfmu.Real, "Integer": pythonfmu.Integer, "Boolean": pythonfmu.Boolean}
+    frames = [spec for spec in specs if spec.type == "Real" and is_frame_name(spec.name)]
+    slave._frames = buffer = FrameBuffer([spec.name for spec in frames], [spec.start for spec in frames])
     for spec in specs:
-        setattr(slave, spec.name, spec.start)
         options = dict(
             causality=getattr(pythonfmu.Fmi2Causality, spec.causality),
             variability=getattr(pythonfmu.Fmi2Variability, spec.variability),
@@ -785,6 +796,10 @@ def register(slave, specs: list[VariableSpec], pythonfmu) -> None:
         )
         if spec.initial is not None:
             options["initial"] = getattr(pythonfmu.Fmi2Initial, spec.initial)
+        if spec.name in buffer.slot:  # a frame sample: a slot of the slave's buffer, not an attribute
+            options.update(getter=buffer.getter(spec.name), setter=buffer.setter(spec.name))
+        else:
+            setattr(slave, spec.name, spec.start)
         slave.register_variable(kinds[spec.type](spec.name, **options))
 
 
