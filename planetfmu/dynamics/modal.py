@@ -43,6 +43,8 @@ _SAME_SUBSPACE = 1e-8  # rad: largest principal angle between two bases of the f
 # is sampled coarsely first and this many of its worst segments again.
 _SEPARATION_SAMPLES = 129
 _REFINED_SEGMENTS = 256
+#: Mesh cycles one product of SpeedDynamics.cycle_powers advances the cycle-start recurrence.
+CYCLE_BLOCK = 32
 
 
 class ReducedModel:
@@ -563,6 +565,26 @@ class SpeedDynamics:
     def cycle_offset(self) -> np.ndarray:
         """Offset per unit torque of :attr:`cycle_map` (m,)."""
         return self._maps()[4]
+
+    def cycle_powers(self) -> tuple[np.ndarray, np.ndarray]:
+        """The maps over 1..B mesh cycles, B = ``CYCLE_BLOCK``, for the cycle-start recurrence.
+
+        Returns (P, s): P (B*m, m) stacks M^1..M^B (M = :attr:`cycle_map`),
+        so that ``(P @ z).reshape(B, m)`` are the B next cycle starts from
+        ``z`` without torque, and s (B, m) are their offsets per unit torque,
+        s_j = sum_{l<j} M^l c (c = :attr:`cycle_offset`).  Kept until the
+        cycle map changes.
+        """
+        cached = self.__dict__.get("_cycle_powers")
+        if cached is None or cached[0] is not self.cycle_map:
+            M, c = self.cycle_map, self.cycle_offset
+            powers, offsets = [M], [c]
+            for _ in range(CYCLE_BLOCK - 1):
+                powers.append(M @ powers[-1])
+                offsets.append(M @ offsets[-1] + c)
+            cached = (M, np.concatenate(powers), np.array(offsets))
+            self._cycle_powers = cached
+        return cached[1], cached[2]
 
     def periodic_start(self, torque: float, exciter: np.ndarray | None = None) -> np.ndarray:
         """Modal state at the start of segment 0 on the steady state.

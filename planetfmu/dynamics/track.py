@@ -37,6 +37,7 @@ _STEP_CACHE_SIZE = 256
 _MAX_CYCLES_PER_CALL = 1024  # one advance() handles at most this many mesh cycles at once
 # More segments than this left in a fault's period: take them from the remembered cycle start (_events).
 _SERIAL_CROSSINGS = 24
+_FEW_CYCLES = 16  # up to this many cycle starts, the plain recurrence (see _cycle_starts)
 
 
 @dataclass(frozen=True)
@@ -418,10 +419,7 @@ class ModalTrack:
             # Whole cycles: recurrence over cycle starts, then every segment start by one product.
             cycles = int(math.floor((end_phase - self._segment_start(c, 0)) / sched.period)) + 1
             if cycles > 1:
-                starts = np.empty((cycles, z.size), complex)
-                starts[0] = z
-                for i in range(1, cycles):
-                    starts[i] = dyn.cycle_map @ starts[i - 1] + dyn.cycle_offset * torque
+                starts = _cycle_starts(dyn, z, cycles, torque)
                 # (cycles, m) times every segment's map at once, as one 2-D BLAS product.
                 cyc_states = (starts @ dyn.from_cycle_start_flat).reshape(cycles, S, z.size)
                 self._remember_start(int(c + cycles - 1), starts[-1])
@@ -849,6 +847,29 @@ def _sum_rows_over_lam(dyn: SpeedDynamics) -> tuple[np.ndarray, np.ndarray]:
         cached = (BySegment(rows.data * inverse[:, None, :], rows.index), zero.any(axis=1)[rows.index])
         dyn._sum_rows_over_lam = cached
     return cached
+
+
+def _cycle_starts(dyn: SpeedDynamics, z: np.ndarray, cycles: int, torque: float) -> np.ndarray:
+    """Modal states at ``cycles`` consecutive cycle starts from ``z`` (the first), (cycles, m).
+
+    A long run (a batch record crosses thousands of cycles) advances
+    CYCLE_BLOCK cycles per product with the cycle map's powers instead of one
+    matrix-vector product per cycle; a few cycles take the plain recurrence.
+    """
+    starts = np.empty((cycles, z.size), complex)
+    starts[0] = z
+    if cycles <= _FEW_CYCLES:
+        for i in range(1, cycles):
+            starts[i] = dyn.cycle_map @ starts[i - 1] + dyn.cycle_offset * torque
+        return starts
+    powers, offsets = dyn.cycle_powers()
+    offsets = offsets * torque
+    i = 0
+    while i < cycles - 1:
+        n = min(len(offsets), cycles - 1 - i)
+        starts[i + 1 : i + 1 + n] = (powers[: n * z.size] @ starts[i]).reshape(n, z.size) + offsets[:n]
+        i += n
+    return starts
 
 
 def _cross(dyn: SpeedDynamics, k: int, z: np.ndarray, elapsed: float, torque: float) -> np.ndarray:
