@@ -143,6 +143,17 @@ def test_long_call_crosses_every_switch(paper_gearset):
     assert one.physical_state() == pytest.approx(many.physical_state(), rel=1e-9, abs=1e-15)
 
 
+def test_thousands_of_cycles_in_one_call_equal_the_plain_recurrence(paper_gearset):
+    # 0.25 s crosses ~240 mesh cycles: the cycle starts advance 32 cycles per product
+    # (SpeedDynamics.cycle_powers); 250 calls of 1 ms cross one or two each, by the plain recurrence.
+    one = Engine(paper_gearset)
+    one.advance(0.25)
+    many = Engine(paper_gearset)
+    for _ in range(250):
+        many.advance(1e-3)
+    assert one.physical_state() == pytest.approx(many.physical_state(), rel=1e-10, abs=1e-16)
+
+
 def test_constant_stiffness_at_rest_is_static_load_sharing(paper_gearset):
     # Analytical: equal stiffness, zero speed, static start: the state stays the
     # static equilibrium and each mesh carries T/(N*r_bs).
