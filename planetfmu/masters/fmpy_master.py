@@ -139,17 +139,21 @@ def iter_run(
             rows.append(list(gb_values) + list(sensor.call(sensor.fmu.getReal, se_out)))
         bar = sample_progress(total, "cosim", progress)
         steps = total - 1 + delay
+        # Ports with ctypes buffers built once: fmpy's getReal/setReal build them at every call.
+        gb_in_port, gb_out_port = RealPort(gearbox.fmu, gb_in), RealPort(gearbox.fmu, gb_out)
+        se_in_port, se_out_port = RealPort(sensor.fmu, se_in), RealPort(sensor.fmu, se_out)
+        wired_index = np.array(wired)
         for k in range(steps):
             t = k / fs
             m = min(k, total - 1)  # beyond the record the last inputs are held
-            gearbox.fmu.setReal(gb_in, [float(speeds[m]), float(torques[m])])
+            gb_in_port.set((speeds[m], torques[m]))
             gearbox.call(gearbox.fmu.doStep, t, 1.0 / fs)
-            gb_values = gearbox.fmu.getReal(gb_out)
-            sensor.fmu.setReal(se_in, wire(gb_values))
+            gb_values = gb_out_port.get()
+            se_in_port.set(gb_values[wired_index])
             sensor.call(sensor.fmu.doStep, t, 1.0 / fs)
             label = k + 1 - delay
             if label >= 0:
-                rows.append(list(gb_values) + list(sensor.fmu.getReal(se_out)))
+                rows.append(gb_values.tolist() + se_out_port.get().tolist())
             if len(rows) == chunk_samples:
                 yield _record(gb_names + se_names, n, rows, first_label, fs, speeds, torques)
                 bar.update(len(rows))
