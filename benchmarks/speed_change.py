@@ -15,7 +15,8 @@ paper's gear set at 50 kHz through :func:`planetfmu.simulate`:
 
 each with anti-aliased acquisition (the default) and with point values; then
 ramp 2 against constant speed through the FMU chain (fmpy master, 50-sample
-frames at a 1 ms step), unless ``--no-fmus``.
+frames at a 1 ms step; the marginal cost per step, from two run lengths, so
+that the FMUs' start-up does not dilute the ratio), unless ``--no-fmus``.
 The last line is JSON: the wall times, real-time factors (simulated seconds
 per wall second), the ratios of each ramp to the constant-speed run, and the
 interpolated ramp's error against the exact path (relative RMS of the signal).
@@ -98,19 +99,23 @@ def main() -> None:
         from planetfmu.masters import cosimulate
 
         fmu_dir = tempfile.mkdtemp(prefix="planetfmu_bench_")
-        span = min(D, 0.3)
+        spans = (0.02, 0.02 + max(min(D, 0.3), 0.02))  # the marginal cost per step: the difference of two lengths
         cosimulate(gearset, fmu_dir=fmu_dir, duration=0.002, frame_size=50, step=1e-3)  # build once
         for antialias in (True, False):
             mode = "antialias" if antialias else "point"
-            walls = {
-                name: best_of(args.repeats, lambda: cosimulate(
-                    gearset, fmu_dir=fmu_dir, duration=span, frame_size=50, step=1e-3, antialias=antialias, inputs=inputs
-                ))
-                for name, inputs in (("constant", None), ("ramp_1ms", ramp(gearset, span, 1e-3)))
-            }
-            result[f"fmu_k50_{mode}_constant_ms_per_step"] = round(walls["constant"] / span, 2)
-            result[f"fmu_k50_{mode}_ramp_ms_per_step"] = round(walls["ramp_1ms"] / span, 2)
-            result[f"fmu_k50_{mode}_ramp_cost_vs_constant"] = round(walls["ramp_1ms"] / walls["constant"], 2)
+            per_step = {}
+            for name in ("constant", "ramp_1ms"):
+                walls = [
+                    best_of(args.repeats, lambda: cosimulate(
+                        gearset, fmu_dir=fmu_dir, duration=span, frame_size=50, step=1e-3, antialias=antialias,
+                        inputs=None if name == "constant" else ramp(gearset, span, 1e-3),
+                    ))
+                    for span in spans
+                ]
+                per_step[name] = (walls[1] - walls[0]) / (spans[1] - spans[0])  # s per simulated s = ms per 1 ms step
+            result[f"fmu_k50_{mode}_constant_ms_per_step"] = round(per_step["constant"], 2)
+            result[f"fmu_k50_{mode}_ramp_ms_per_step"] = round(per_step["ramp_1ms"], 2)
+            result[f"fmu_k50_{mode}_ramp_cost_vs_constant"] = round(per_step["ramp_1ms"] / per_step["constant"], 2)
     for key, value in result.items():
         print(f"{key:44s} {value}")
     print(json.dumps(result))

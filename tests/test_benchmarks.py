@@ -35,7 +35,7 @@ def test_engine_benchmark_runs_and_bdf_agrees():
     "script, options",
     [
         ("startup.py", ("--repeats", "1")),
-        ("cosim.py", ("--revolutions", "0.1")),
+        ("cosim.py", ("--revolutions", "0.1", "--frame-span", "0.01")),
         ("record_files.py", ("--revolutions", "1", "--repeats", "1")),
     ],
 )
