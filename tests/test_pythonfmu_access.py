@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 pythonfmu = pytest.importorskip("pythonfmu")  # a test dependency through fmpy's FMUs; present in make test
@@ -130,3 +131,38 @@ def test_a_block_must_be_contiguous():
     assert fast._frames.block(["y", "z"], K).shape == (2, K)
     with pytest.raises(ValueError, match="not contiguous"):
         fast._frames.block(["u", "z"], K)  # y's frame sits between them
+
+
+def test_one_variable_at_a_time_and_alternating_requests_read_right():
+    # fmpy's SSP runner asks for one variable per call; other masters alternate a few requests.
+    plain, fast = FramesPlain(instance_name="plain"), FramesFast(instance_name="fast")
+    names = {var.name: vr for vr, var in fast.vars.items()}
+    for slave in (plain, fast):
+        for k in range(1, K + 1):
+            slave.set_real([names[f"u[{k}]"]], [float(10 * k)])
+        slave.do_step(0.0, 1.0)
+    every = sorted(vr for vr, var in fast.vars.items() if type(var).__name__ == "Real")
+    halves = (every, every[: len(every) // 2], every[::-1])
+    for _ in range(3):  # the kept plans, each used again after the others
+        for request in halves:
+            assert fast.get_real(request) == plain.get_real(request)
+    for vr in every:
+        assert fast.get_real([vr]) == plain.get_real([vr])
+    assert fast.get_real(np.array(every)) == plain.get_real(every)  # a Python caller's array of references
+
+
+def test_a_write_needs_one_value_per_reference():
+    fast = FramesFast(instance_name="fast")
+    names = {var.name: vr for vr, var in fast.vars.items()}
+    inputs = [names[f"u[{k}]"] for k in range(1, K + 1)]
+    before = fast.get_real(inputs)
+    for request in (inputs[:1], inputs * 4):  # the short path and a planned one
+        with pytest.raises(ValueError, match="value references but"):
+            fast.set_real(request, [1.0] * (len(request) + 1))
+    assert fast.get_real(inputs) == before
+
+
+def test_a_slave_registers_its_variables_once():
+    fast = FramesFast(instance_name="fast")
+    with pytest.raises(RuntimeError, match="once per slave"):
+        register(fast, _frame_specs(), pythonfmu)

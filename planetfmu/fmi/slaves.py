@@ -145,7 +145,7 @@ class GearboxSlave:
     def _publish_fixed(self, out):
         """Write the fixed-frame ring acceleration of ``out`` (docs/fmu.md): scalars, or frames ``name[k]``."""
         if self._frame_size == 1:
-            self.__dict__.update(variables.fixed_frame_outputs(out, 1))
+            self.__dict__.update(variables.fixed_frame_outputs(out))
             return
         block = self.__dict__.get("_fixed_block")
         if block is None:  # the (2, K) view of the frame buffer, found once

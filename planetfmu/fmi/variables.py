@@ -537,7 +537,7 @@ def write_initial_frame(block, outputs) -> None:
     block[-1] = outputs.carrier_angle
 
 
-def fixed_frame_outputs(out, frame_size: int) -> dict:
+def fixed_frame_outputs(out) -> dict:
     """The gearbox's fixed-frame outputs :data:`FIXED_FRAME` of a K = 1 step, by FMI 2 variable name.
 
     ``out`` is a :class:`~planetfmu.runs.stream.StreamOutputs`.  A K > 1
@@ -786,6 +786,8 @@ def register(slave, specs: list[VariableSpec], pythonfmu) -> None:
     from .frame_buffer import FrameBuffer, is_frame_name
 
     kinds = {"Real": pythonfmu.Real, "Integer": pythonfmu.Integer, "Boolean": pythonfmu.Boolean}
+    if "_frames" in vars(slave):
+        raise RuntimeError("register is called once per slave (its frame buffer would be replaced)")
     frames = [spec for spec in specs if spec.type == "Real" and is_frame_name(spec.name)]
     slave._frames = buffer = FrameBuffer([spec.name for spec in frames], [spec.start for spec in frames])
     for spec in specs:
