@@ -143,15 +143,24 @@ def test_long_call_crosses_every_switch(paper_gearset):
     assert one.physical_state() == pytest.approx(many.physical_state(), rel=1e-9, abs=1e-15)
 
 
-def test_thousands_of_cycles_in_one_call_equal_the_plain_recurrence(paper_gearset):
+def test_hundreds_of_cycles_in_one_call_equal_the_plain_recurrence(paper_gearset, monkeypatch):
     # 0.25 s crosses ~240 mesh cycles: the cycle starts advance 32 cycles per product
-    # (SpeedDynamics.cycle_powers); 250 calls of 1 ms cross one or two each, by the plain recurrence.
-    one = Engine(paper_gearset)
-    one.advance(0.25)
+    # (SpeedDynamics.cycle_powers).  Against the plain recurrence (one product per cycle): every
+    # sample, which each cycle start seeds, and the end state; and 250 calls of 1 ms, one or two cycles each.
+    from planetfmu.dynamics import track
+
+    times = np.arange(1, 12501) * 2e-5
+    blocked_engine = Engine(paper_gearset)
+    blocked = blocked_engine.advance(0.25, sample_times=times).values
+    monkeypatch.setattr(track, "_FEW_CYCLES", 10**9)
+    plain_engine = Engine(paper_gearset)
+    plain = plain_engine.advance(0.25, sample_times=times).values
+    assert rel_rms(blocked, plain) < 1e-13
+    assert blocked_engine.physical_state() == pytest.approx(plain_engine.physical_state(), rel=1e-12, abs=1e-18)
     many = Engine(paper_gearset)
     for _ in range(250):
         many.advance(1e-3)
-    assert one.physical_state() == pytest.approx(many.physical_state(), rel=1e-10, abs=1e-16)
+    assert blocked_engine.physical_state() == pytest.approx(many.physical_state(), rel=1e-10, abs=1e-16)
 
 
 def test_constant_stiffness_at_rest_is_static_load_sharing(paper_gearset):

@@ -30,7 +30,7 @@ from .channels import output_names
 from .kinematics import carrier_speed as carrier_speed_of
 from .kinematics import mesh_frequency as mesh_frequency_of
 from .mesh_schedule import MeshSchedule
-from .modal import ReducedModel, SpeedDynamics
+from .modal import CYCLE_BLOCK, ReducedModel, SpeedDynamics
 from .model import StructuralModel
 from .phase_profile import PhaseProfile
 from .speed_interpolation import BLOCK, BLOCK_TOLERANCE, HOLD, NODE_SPACING, SPREAD, bracket, profile_blocks
@@ -128,7 +128,8 @@ class Engine:
         self._refused: dict[float, UnstableOperatingPoint] = {}  # recent speeds the stability check refused
         self._nodes: OrderedDict[int, SpeedDynamics] = OrderedDict()
         # The segment maps dominate a speed's memory: S complex (m, m) matrices.
-        self._speed_bytes = self.schedule.segments * self.reduced.modal_size**2 * 16
+        # Per speed: the segments' maps, and the cycle map's powers a long run forms (SpeedDynamics.cycle_powers).
+        self._speed_bytes = (self.schedule.segments + CYCLE_BLOCK) * self.reduced.modal_size**2 * 16
         self._separation: dict[tuple, tuple[float, str]] = {}  # torque needed per data set (_check_separation)
         self._spare: OrderedDict[tuple, SpeedDynamics] = OrderedDict()  # built for that check, not yet used
         self._cache_size = max(2, min(_CACHE_SIZE, _CACHE_BYTES // self._speed_bytes))

@@ -566,6 +566,11 @@ class SpeedDynamics:
         """Offset per unit torque of :attr:`cycle_map` (m,)."""
         return self._maps()[4]
 
+    def has_cycle_powers(self) -> bool:
+        """Whether :meth:`cycle_powers` holds the powers of the current cycle map (no products to form)."""
+        cached = self.__dict__.get("_cycle_powers")
+        return cached is not None and self._cycle_maps is not None and cached[0] is self._cycle_maps[3]
+
     def cycle_powers(self) -> tuple[np.ndarray, np.ndarray]:
         """The maps over 1..B mesh cycles, B = ``CYCLE_BLOCK``, for the cycle-start recurrence.
 

@@ -27,7 +27,7 @@ from ..config.checks import require_finite, require_input_speed, require_positiv
 from ..errors import InputError
 from .grid_outputs import grid_means, grid_points, integrate_growth, uniform_grid
 from .channels import output_product
-from .modal import BySegment, SpeedDynamics
+from .modal import CYCLE_BLOCK, BySegment, SpeedDynamics
 from .chirp import ChirpSegments
 from .phase_profile import PhaseProfile
 
@@ -858,7 +858,8 @@ def _cycle_starts(dyn: SpeedDynamics, z: np.ndarray, cycles: int, torque: float)
     """
     starts = np.empty((cycles, z.size), complex)
     starts[0] = z
-    if cycles <= _FEW_CYCLES:
+    # Forming the powers costs about CYCLE_BLOCK plain steps: worth it for a long run or once formed.
+    if cycles <= _FEW_CYCLES or (cycles <= 4 * CYCLE_BLOCK and not dyn.has_cycle_powers()):
         for i in range(1, cycles):
             starts[i] = dyn.cycle_map @ starts[i - 1] + dyn.cycle_offset * torque
         return starts

@@ -146,14 +146,14 @@ def iter_run(
         for k in range(steps):
             t = k / fs
             m = min(k, total - 1)  # beyond the record the last inputs are held
-            gb_in_port.set((speeds[m], torques[m]))
+            gearbox.call(gb_in_port.set, (speeds[m], torques[m]))
             gearbox.call(gearbox.fmu.doStep, t, 1.0 / fs)
-            gb_values = gb_out_port.get()
-            se_in_port.set(gb_values[wired_index])
+            gb_values = gearbox.call(gb_out_port.get)
+            sensor.call(se_in_port.set, gb_values[wired_index])
             sensor.call(sensor.fmu.doStep, t, 1.0 / fs)
             label = k + 1 - delay
             if label >= 0:
-                rows.append(gb_values.tolist() + se_out_port.get().tolist())
+                rows.append(gb_values.tolist() + sensor.call(se_out_port.get).tolist())
             if len(rows) == chunk_samples:
                 yield _record(gb_names + se_names, n, rows, first_label, fs, speeds, torques)
                 bar.update(len(rows))
