@@ -32,13 +32,14 @@ measures it against finer intervals.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
 from .channels import RING_MOTION, ChannelLayout
 
-__all__ = ["rotating_frame_acceleration", "rotate", "fixed_frame_acceleration"]
+__all__ = ["rotating_frame_acceleration", "rotate", "fixed_frame_acceleration", "rows_at_one_speed", "one_row"]
 
 
 def rotating_frame_acceleration(values, carrier_speed, carrier_acceleration=0.0) -> np.ndarray:
@@ -80,36 +81,53 @@ def fixed_frame_acceleration(values, carrier_angle, carrier_speed, carrier_accel
     row (rad): the rows' instants for point values, the intervals' centres
     for interval means (the module's notes bound that approximation).
     """
+    # Cheap type checks first: a co-simulation step calls this with floats every step.
     one_speed = (isinstance(carrier_speed, float) or np.ndim(carrier_speed) == 0) and (
         isinstance(carrier_acceleration, float) or np.ndim(carrier_acceleration) == 0
     )
     if one_speed:
-        if np.ndim(values) == 1 and np.ndim(carrier_angle) == 0:
-            return _one_row(values, float(carrier_angle), float(carrier_speed), float(carrier_acceleration))
-        return _rows_at_one_speed(values, carrier_angle, float(carrier_speed), float(carrier_acceleration))
+        values = np.asarray(values, dtype=float)
+        if values.ndim == 1 and (isinstance(carrier_angle, float) or np.ndim(carrier_angle) == 0):
+            return one_row(values, float(carrier_angle), float(carrier_speed), float(carrier_acceleration))
+        return rows_at_one_speed(values, carrier_angle, float(carrier_speed), float(carrier_acceleration))
     return rotate(rotating_frame_acceleration(values, carrier_speed, carrier_acceleration), carrier_angle)
 
 
-def _rows_at_one_speed(values, angles, omega: float, rate: float) -> np.ndarray:
-    """:func:`fixed_frame_acceleration` of rows (K, channels) at one carrier speed, in few numpy calls:
-    w = (x'', y'') + (x, y, x', y') @ A with A the rotating-frame terms' matrix."""
-    values = np.asarray(values, dtype=float)
+def rows_at_one_speed(values: np.ndarray, angles, omega: float, rate: float = 0.0) -> np.ndarray:
+    """:func:`fixed_frame_acceleration` of float rows (K, channels) at one carrier speed ``omega`` (rad/s) and
+    acceleration ``rate`` (rad/s^2), the rows' carrier angles ``angles`` (rad, (K,)), in few numpy calls:
+    w = (x'', y'') + (x, y, x', y') @ A with A the rotating-frame terms' matrix (m/s^2, (K, 2)).
+
+    The fast path for callers that hold the arguments as floats and an ndarray already.
+    """
     count = values.shape[-1] - len(RING_MOTION)
-    terms = np.array([[-omega**2, rate], [-rate, -omega**2], [0.0, 2 * omega], [-2 * omega, 0.0]])
-    w = values[..., :2] + values[..., count:count + 4] @ terms
+    w = values[..., :2] + values[..., count:count + 4] @ _terms(omega, rate)
     c, s = np.cos(angles), np.sin(angles)
-    out = np.empty(w.shape)
-    out[..., 0] = c * w[..., 0] - s * w[..., 1]
-    out[..., 1] = s * w[..., 0] + c * w[..., 1]
-    return out
+    # (c*w_x - s*w_y, c*w_y + s*w_x) as two products and one sum: the same roundings as
+    # the rotation written out (a - b is a + (-b), and -s*w_y is -(s*w_y)).
+    return w * c[..., None] + w[..., ::-1] * (s[..., None] * _SIGNS)
 
 
-def _one_row(values, angle: float, omega: float, rate: float) -> np.ndarray:
-    """:func:`fixed_frame_acceleration` of one row with plain floats: a co-simulation step's sample, where
-    numpy's per-call cost would be most of the work."""
+_SIGNS = np.array([-1.0, 1.0])
+_SIGNS.setflags(write=False)
+
+
+@functools.lru_cache(maxsize=8)
+def _terms(omega: float, rate: float) -> np.ndarray:
+    """The rotating-frame terms' matrix A (4, 2) of :func:`rows_at_one_speed`, kept for the few speeds in use."""
+    terms = np.array([[-omega**2, rate], [-rate, -omega**2], [0.0, 2 * omega], [-2 * omega, 0.0]])
+    terms.setflags(write=False)  # shared by every caller of the same speed
+    return terms
+
+
+def one_row(values: np.ndarray, angle: float, omega: float, rate: float = 0.0) -> np.ndarray:
+    """:func:`fixed_frame_acceleration` of one float row (channels,) at the carrier angle ``angle`` (rad),
+    speed ``omega`` (rad/s) and acceleration ``rate`` (rad/s^2), with plain floats (m/s^2, (2,)):
+    a co-simulation step's sample, where numpy's per-call cost would be most of the work."""
     count = len(values) - len(RING_MOTION)
-    x, y, vx, vy = (float(v) for v in values[count:count + 4])
-    wx = float(values[0]) - 2 * omega * vy - omega**2 * x - rate * y
-    wy = float(values[1]) + 2 * omega * vx - omega**2 * y + rate * x
+    ax, ay = values[:2].tolist()
+    x, y, vx, vy = values[count:count + 4].tolist()
+    wx = ax - 2 * omega * vy - omega**2 * x - rate * y
+    wy = ay + 2 * omega * vx - omega**2 * y + rate * x
     c, s = math.cos(angle), math.sin(angle)
     return np.array([c * wx - s * wy, s * wx + c * wy])
