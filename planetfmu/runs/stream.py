@@ -46,7 +46,7 @@ from ..config.checks import require_finite, require_positive
 from ..dynamics.channels import FIXED_FRAME, ChannelLayout
 from ..dynamics.engine import Engine
 from ..dynamics.flanges import FlangeMap
-from ..dynamics.housing import fixed_frame_acceleration
+from ..dynamics.housing import fixed_frame_acceleration, one_row, rows_at_one_speed
 from ..dynamics.kinematics import carrier_speed, kinematics
 from ..errors import InputError
 from ..signals.acquisition import AntiAliasFilter, Decimator
@@ -182,7 +182,8 @@ class GearboxStream:
         self._angles = np.zeros(0)  # K > 1 with antialias: angles of the last D sample instants (rad)
         self._last_speed = (float("nan"), float("nan"))  # (input speed, carrier speed) cache
         self._flanges = FlangeMap(gearset)
-        self._centres: tuple = (None, None)  # (intervals, step) and the intervals' centres (.._interval_centres)
+        self._grid: tuple = (None, None)  # a step's key and its per-run constants (._step_grid)
+        self._turns: tuple = (None, None)  # (grid key, carrier speed) and the turns at the centres (._centre_turns)
 
     @property
     def time(self) -> float:
@@ -296,7 +297,7 @@ class GearboxStream:
 
     def _carrier_speed(self, input_speed: float) -> float:
         if input_speed != self._last_speed[0]:
-            self._last_speed = (input_speed, carrier_speed(self.gearset, input_speed))
+            self._last_speed = (input_speed, float(carrier_speed(self.gearset, input_speed)))
         return self._last_speed[1]
 
     def outputs(self) -> StreamOutputs:
@@ -353,7 +354,7 @@ class GearboxStream:
             previous = engine.input_speed
             values, sums = engine.step_with_sums(step_size, input_speed, input_torque)
             speed, angle = self._carrier_speed(engine.input_speed), engine.carrier_angle
-            fixed = fixed_frame_acceleration(values, angle, speed)
+            fixed = one_row(values, angle, speed)  # floats already: fixed_frame_acceleration's fast path
             torques = self._torques(sums, (previous, engine.input_speed), step_size)
             out = StreamOutputs(angle, speed, values[: self._public], fixed, torques=torques)
         elif self._step_size is None:
@@ -373,15 +374,13 @@ class GearboxStream:
 
     def _step_frame(self, step_size: float, input_speed, input_torque) -> StreamFrame:
         """One step of K > 1 samples; the caller advances the clock."""
-        K = self.frame_size
         if not self.antialias:
-            times = np.arange(1, K + 1) * (step_size / K)
-            times[-1] = step_size
+            times = self._step_grid(0, step_size)["times"]
             engine = self.engine
             previous = engine.input_speed
             samples, sums = engine.advance(step_size, input_speed, input_torque, sample_times=times, force_sums=True)
             speed = self._carrier_speed(engine.input_speed)
-            fixed = fixed_frame_acceleration(samples.values, samples.carrier_angle, speed)
+            fixed = rows_at_one_speed(samples.values, samples.carrier_angle, speed)
             return StreamFrame(
                 samples.values[:, : self._public], samples.carrier_angle, engine.carrier_angle, speed, fixed,
                 torques=self._torques(sums, (previous, engine.input_speed), step_size),
@@ -434,7 +433,7 @@ class GearboxStream:
             start_angle = engine.carrier_angle
             means = engine.step_means(sample, input_speed, input_torque, L)
             fir[0].push(means[:, : self._public])
-            fir[1].push(fixed_frame_acceleration(means, start_angle + omega * centres, omega))
+            fir[1].push(rows_at_one_speed(means, start_angle + omega * centres, omega))
             angles[j] = engine.carrier_angle
         # The fresh engine was settled at the new speed: the inertial torque is the step from the stream's.
         frame, angles = self._acquire_frame(
@@ -454,19 +453,18 @@ class GearboxStream:
         K = self.frame_size
         start_angle = engine.carrier_angle
         previous = engine.input_speed if previous is None else previous  # the sun speed before the step (rad/s)
+        grid = self._step_grid(intervals, step_size)
         # advance() with interval edges, not step_means(): with L*K intervals over
         # several switching instants its per-segment path is ~50 times faster.
-        edges = np.arange(intervals * K + 1) * (step_size / (intervals * K))
-        edges[-1] = step_size
-        samples = engine.advance(step_size, input_speed, input_torque, mean_edges=edges)
+        samples = engine.advance(step_size, input_speed, input_torque, mean_edges=grid["edges"])
         means = samples.values
-        sums = self._flanges.sums(np.diff(edges) @ means / step_size)
+        sums = self._flanges.sums(grid["widths"] @ means / step_size)
         torques = self._torques(sums, (previous, engine.input_speed), step_size)
         speed = self._carrier_speed(engine.input_speed)
         # Each internal mean rotated by the carrier angle at its centre, before the FIR (.housing).
-        fixed_means = fixed_frame_acceleration(means, samples.carrier_angle, speed)
+        fixed_means = rows_at_one_speed(means, samples.carrier_angle, speed)
         new = np.empty(K)
-        new[:-1] = start_angle + speed * (np.arange(1, K) * (step_size / K))
+        new[:-1] = start_angle + speed * grid["offsets"]
         new[-1] = engine.carrier_angle
         values = fir[0].push(means[:, : self._public])
         fixed = fir[1].push(fixed_means)
@@ -514,8 +512,8 @@ class GearboxStream:
         history.append((engine.carrier_angle, omega))
         values = fir[0].push(means[:, : self._public])
         # Each internal mean rotated by the carrier angle at its centre, before the FIR (.housing).
-        centres = start_angle + omega * self._interval_centres(intervals, step_size)
-        fixed = fir[1].push(fixed_frame_acceleration(means, centres, omega))
+        centres = start_angle + self._centre_turns(intervals, step_size, omega)
+        fixed = fir[1].push(rows_at_one_speed(means, centres, omega))
         if values.shape[0] == 0:
             return None
         # The filter's centre is D steps back: report that instant's angle and speed; the torques are this step's.
@@ -524,12 +522,38 @@ class GearboxStream:
         torques = self._torques(sums, (previous, engine.input_speed), step_size)
         return StreamOutputs(angle, speed, values[0], fixed[0], torques=torques)
 
-    def _interval_centres(self, intervals: int, step_size: float) -> np.ndarray:
-        """Centres of a step's equal acquisition intervals from its start (s), kept for the run's one step."""
+    def _step_grid(self, intervals: int, step_size: float) -> dict:
+        """A step's instants from its start, kept for the run's one step (s; read-only arrays).
+
+        ``times``: the K sample instants k*h/K (the last one the step's end
+        exactly) and ``offsets``, the first K - 1 of them; with ``intervals``
+        L > 0 also ``centres``, the centres of the step's L equal
+        acquisition intervals (K = 1), and ``edges`` and ``widths``, those of
+        its L*K equal intervals (the last edge the step's end exactly).
+        L = 0 (point values) leaves those out: a master may vary the step.
+        """
         key = (intervals, step_size)
-        if self._centres[0] != key:
-            self._centres = (key, (np.arange(intervals) + 0.5) * (step_size / intervals))
-        return self._centres[1]
+        if self._grid[0] != key:
+            K = self.frame_size
+            times = np.arange(1, K + 1) * (step_size / K)
+            times[-1] = step_size
+            grid = {"times": times, "offsets": times[:-1]}
+            if intervals:
+                edges = np.arange(intervals * K + 1) * (step_size / (intervals * K))
+                edges[-1] = step_size
+                grid.update(centres=(np.arange(intervals) + 0.5) * (step_size / intervals), edges=edges, widths=np.diff(edges))
+            for array in grid.values():
+                array.setflags(write=False)  # passed to the engine every step: nobody may change them
+            self._grid = (key, grid)
+        return self._grid[1]
+
+    def _centre_turns(self, intervals: int, step_size: float, omega: float) -> np.ndarray:
+        """The carrier's turn from a step's start to its intervals' centres at ``omega`` (rad/s): rad, kept
+        while the speed is held (the same products as every step's)."""
+        key = (intervals, step_size, omega)
+        if self._turns[0] != key:
+            self._turns = (key, omega * self._step_grid(intervals, step_size)["centres"])
+        return self._turns[1]
 
     def _torques(self, force_sums, speeds: tuple[float, float], step_size: float) -> tuple[float, float]:
         """(sun_torque, ring_torque) of a step (N*m) from its mean force sums (N) and the sun speeds before and in it (rad/s)."""
