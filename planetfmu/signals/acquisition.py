@@ -131,6 +131,7 @@ class Decimator:
         self.channels = int(channels)
         # Reversed taps: a window of rows (oldest first) times this is the convolution.
         self._kernel = np.ascontiguousarray(design.taps[::-1])
+        self._taps, self._step = design.taps.size, design.oversampling  # T and L, read every push
         self._buffer = np.zeros((2 * design.taps.size, self.channels))
         self._start = 0  # first row still needed by a coming output
         self._end = 0  # one past the last row pushed
@@ -179,32 +180,38 @@ class Decimator:
             If ``block`` is not a 2-D array of ``channels`` columns; nothing
             is then added.
         """
-        block = np.asarray(block, dtype=float)
+        if type(block) is not np.ndarray or block.dtype != np.float64:  # a stream's step: no conversion to pay
+            block = np.asarray(block, dtype=float)
         if block.ndim != 2 or block.shape[1] != self.channels:
             raise InputError(f"block must be a 2-D array of {self.channels} columns, got shape {block.shape}")
-        self._store(block)
-        T, L = self.design.taps.size, self.design.oversampling
-        available = self._end - self._start
+        end = self._end + len(block)
+        if end <= len(self._buffer):  # the usual case, inline: room behind the pending rows
+            self._buffer[self._end : end] = block
+            self._end = end
+        else:
+            self._store(block)
+        T, L = self._taps, self._step
+        start = self._start
+        available = self._end - start
         if available < T:
             return np.zeros((0, self.channels))
         count = (available - T) // L + 1
-        data = self._buffer[self._start : self._end]
-        if count == 1:
-            out = (self._kernel @ data[:T])[None, :]
-        else:
-            # Every output window at once, as overlapping views (no copy).
-            rows, cols = data.strides
-            windows = np.lib.stride_tricks.as_strided(
-                data, shape=(count, T, self.channels), strides=(L * rows, rows, cols), writeable=False
-            )
-            out = np.matmul(self._kernel, windows)
-        self._start += count * L
-        return out
+        if count == 1:  # a stream's step: the window at once, no view of all the pending rows
+            self._start = start + L
+            return (self._kernel @ self._buffer[start : start + T])[None, :]
+        # Every output window at once, as overlapping views (no copy).
+        data = self._buffer[start : self._end]
+        rows, cols = data.strides
+        windows = np.lib.stride_tricks.as_strided(
+            data, shape=(count, T, self.channels), strides=(L * rows, rows, cols), writeable=False
+        )
+        self._start = start + count * L
+        return np.matmul(self._kernel, windows)
 
     def _store(self, block: np.ndarray) -> None:
         """Append ``block`` behind the pending rows, compacting or growing the buffer when full."""
-        n = block.shape[0]
-        if self._end + n > self._buffer.shape[0]:
+        n = len(block)
+        if self._end + n > len(self._buffer):
             pending = self._buffer[self._start : self._end]
             needed = pending.shape[0] + n
             floor = 2 * self.design.taps.size
