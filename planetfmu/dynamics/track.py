@@ -18,6 +18,7 @@ docs/model.md ("Exact integration", "Rigid-body rotation") explains both.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -810,26 +811,27 @@ class ModalTrack:
         """:meth:`step_means` for a step with switching instants in it."""
         dyn, torque = self._dyn, self._torque
         times, segs, cycles, states = self._events(duration)
-        edges = np.arange(intervals + 1) * (duration / intervals)
-        ends = np.append(times[1:], duration)
+        edges, widths = _equal_intervals(duration, intervals)
+        ends = np.concatenate((times[1:], (duration,)))
         # Each segment's share of every interval, all segments at once: integrate
         # its exponentials between the interval edges clipped to the segment.
         points = np.minimum(np.maximum(edges[None, :], times[:, None]), ends[:, None])
+        pieces = points[:, 1:] - points[:, :-1]  # np.diff's own subtraction, without its overhead
         lam = dyn.pad_lam[segs]
         grow = np.exp((points - times[:, None])[:, :, None] * lam[:, None, :])
-        gathered = np.take_along_axis(states, dyn.pad_index[segs], axis=1)
+        gathered = states[np.arange(len(states))[:, None], dyn.pad_index[segs]]  # take_along_axis, directly
         if np.any(lam == 0):  # an exciter at rest (.excitation)
-            integral = integrate_growth(grow[:, 1:] - grow[:, :-1], lam[:, None, :], np.diff(points, axis=1)[:, :, None])
+            integral = integrate_growth(grow[:, 1:] - grow[:, :-1], lam[:, None, :], pieces[:, :, None])
             modal = integral * (gathered * dyn.pad_weight[segs])[:, None, :]
         else:
             modal = (grow[:, 1:] - grow[:, :-1]) * (gathered * (dyn.pad_weight[segs] / lam))[:, None, :]
         total = output_product(modal, dyn.pad_out[segs], dyn.public_outputs).real.sum(axis=0)
-        total += np.diff(points, axis=1).T @ (dyn.out_eq[segs] * torque)
+        total += pieces.T @ (dyn.out_eq[segs] * torque)
         k = int(segs[-1])
         self._z = np.exp(dyn.lam[k] * (duration - times[-1])) * states[-1]
         self._segment, self._cycle = k, int(cycles[-1])
         self._advance_clock(dyn.mesh_frequency, duration)
-        return total / np.diff(edges)[:, None]
+        return total / widths
 
     def outputs(self) -> np.ndarray:
         """Outputs at the current instant, in the order of :func:`output_names`."""
@@ -849,6 +851,17 @@ def _sum_rows_over_lam(dyn: SpeedDynamics) -> tuple[np.ndarray, np.ndarray]:
         cached = (BySegment(rows.data * inverse[:, None, :], rows.index), zero.any(axis=1)[rows.index])
         dyn._sum_rows_over_lam = cached
     return cached
+
+
+@functools.lru_cache(maxsize=8)
+def _equal_intervals(duration: float, intervals: int) -> tuple[np.ndarray, np.ndarray]:
+    """Edges (intervals + 1,) of ``intervals`` equal parts of ``duration`` (s) and their widths (intervals, 1),
+    read-only: a stream's every step with a switching instant needs the same."""
+    edges = np.arange(intervals + 1) * (duration / intervals)
+    widths = np.diff(edges)[:, None]
+    edges.setflags(write=False)
+    widths.setflags(write=False)
+    return edges, widths
 
 
 def _cross(dyn: SpeedDynamics, k: int, z: np.ndarray, elapsed: float, torque: float) -> np.ndarray:
