@@ -866,6 +866,9 @@ class Engine:
         if duration == 0:
             results = [track.step_with_sums(0.0, track._speed, track._torque) for track in self._tracks]
             return self._blend([r[0] for r in results]), self._blend([r[1] for r in results])
+        if len(self._tracks) == 1 and self._block_left == math.inf:
+            # The usual case, before the walk and its sums are set up: one exact track for the whole step.
+            return self._tracks[0].step_with_sums(duration, self.input_speed, self.input_torque)
         total = np.zeros(2)
         for start, length in self._walk(duration):
             if len(self._tracks) == 1 and self._block_left == math.inf:

@@ -518,8 +518,9 @@ class GearboxStream:
             return None
         # The filter's centre is D steps back: report that instant's angle and speed; the torques are this step's.
         angle, speed = history[0]
-        sums = self._flanges.sums(means.sum(axis=0)) / intervals  # the step's mean: equal intervals
-        torques = self._torques(sums, (previous, engine.input_speed), step_size)
+        sun, ring = self._flanges.sums(means.sum(axis=0)).tolist()
+        # The step's mean (equal intervals), in floats: the same division as numpy's, without its call.
+        torques = self._torques((sun / intervals, ring / intervals), (previous, engine.input_speed), step_size)
         return StreamOutputs(angle, speed, values[0], fixed[0], torques=torques)
 
     def _step_grid(self, intervals: int, step_size: float) -> dict:
