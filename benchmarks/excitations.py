@@ -9,7 +9,8 @@ changes every step (a motor's, +0.02 % per step, interpolated between nodes):
 - ``healthy``;
 - ``sun_crack``: a 20 % crack on a sun tooth (the fault's period, docs/faults.md);
 - ``transmission_error``: 1 um on every mesh; ``sun_runout``: 10 um;
-  ``carrier_runout``: 10 um; ``all_errors``: the three together (5 um of carrier run-out; exciter
+  ``carrier_runout``: 10 um; ``all_errors``: the three together (0.5 um of transmission error and
+  5 um of carrier run-out, so that the teeth stay in contact along the changing speed; exciter
   states appended to the modal state, docs/faults.md).
 
 The last line is JSON: wall times (s) and each case's ratio to ``healthy``.
@@ -39,8 +40,10 @@ CASES = {
                                                                    ring_planet_transmission_error=(1e-6,) * 4)),
     "sun_runout": dataclasses.replace(PAPER, errors=Errors(sun_eccentricity=10e-6)),
     "carrier_runout": dataclasses.replace(PAPER, errors=Errors(carrier_eccentricity=10e-6)),
-    "all_errors": dataclasses.replace(PAPER, errors=Errors(sun_planet_transmission_error=(1e-6,) * 4,
-                                                           ring_planet_transmission_error=(1e-6,) * 4,
+    # 0.5 um of transmission error: with 1 um, the three together would separate the teeth at 150 N*m
+    # once the changing-speed run passes 1.036 times the paper's speed (the engine refuses it).
+    "all_errors": dataclasses.replace(PAPER, errors=Errors(sun_planet_transmission_error=(0.5e-6,) * 4,
+                                                           ring_planet_transmission_error=(0.5e-6,) * 4,
                                                            sun_eccentricity=10e-6, carrier_eccentricity=5e-6)),
 }
 

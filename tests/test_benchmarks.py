@@ -44,6 +44,14 @@ def test_benchmark_runs(script, options):
     assert figures and all(isinstance(value, (int, float, str)) for value in figures.values())
 
 
+def test_excitations_benchmark_runs_every_case():
+    # 190 steps pass 1.036 times the paper's speed, where every error case must still keep its teeth in contact.
+    figures = run_benchmark("excitations.py", "--revolutions", "0.2", "--steps", "190", "--repeats", "1")
+    cases = {"healthy", "sun_crack", "transmission_error", "sun_runout", "carrier_runout", "all_errors"}
+    assert set(figures["ratio_to_healthy"]) == cases
+    assert all(value > 0 for ratios in figures["ratio_to_healthy"].values() for value in ratios.values())
+
+
 def test_speed_change_benchmark_runs_and_the_interpolation_holds_its_bound():
     figures = run_benchmark("speed_change.py", "--duration", "0.01", "--exact-span", "0.004", "--repeats", "1")
     errors = [value for key, value in figures.items() if key.endswith("_error")]
