@@ -4,7 +4,8 @@ Run with ``make bench`` or ``.venv/bin/python benchmarks/engine.py``.
 
 1. The paper scenario at library level: N = 4, 16 carrier revolutions
    (about 1.49 s), 50 kHz, point samples of every channel (the engine), and
-   the same run with anti-aliased acquisition (engine + filter + sensor).
+   the same run with anti-aliased acquisition (engine + filter + sensor),
+   with and without the fixed-frame acceleration (``fixed_frame=False``).
 2. In the same process, scipy.integrate.solve_ivp (BDF, rtol 1e-6, exact
    Jacobian of each stiffness segment) on the same reduced equations over a
    short span, scaled per simulated second.
@@ -91,6 +92,7 @@ def main() -> None:
     simulated = samples / sample_rate
     engine_wall = best_of(args.repeats, lambda: engine_run(gearset, samples, sample_rate))
     acquisition_wall = best_of(args.repeats, lambda: simulate(gearset, sample_rate=sample_rate))
+    lean_wall = best_of(args.repeats, lambda: simulate(gearset, sample_rate=sample_rate, fixed_frame=False))
     bdf_wall, bdf_error, bdf_evaluations = bdf_run(gearset, args.bdf_span, sample_rate)
     result = {
         "scenario": f"N=4, 16 revolutions ({simulated:.4f} s), {sample_rate:g} Hz, f_mesh {kinematics(gearset).mesh_frequency_hz:.2f} Hz",
@@ -98,6 +100,8 @@ def main() -> None:
         "realtime_factor": round(simulated / engine_wall, 2),
         "acquisition_wall_s": round(acquisition_wall, 4),
         "acquisition_realtime_factor": round(simulated / acquisition_wall, 2),
+        "acquisition_without_fixed_frame_wall_s": round(lean_wall, 4),
+        "acquisition_without_fixed_frame_realtime_factor": round(simulated / lean_wall, 2),
         "bdf_span_s": args.bdf_span,
         "bdf_wall_s": round(bdf_wall, 3),
         "bdf_wall_per_simulated_s": round(bdf_wall / args.bdf_span, 2),

@@ -86,6 +86,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--exact-speed", action="store_true",
                    help="decompose the model at every distinct input speed (slow when it changes often) "
                         "instead of interpolating between speed nodes while it changes")
+    p.add_argument("--no-fixed-frame", action="store_true",
+                   help="leave out ring_acc_fixed_x/y (the ring's acceleration in the fixed frame): "
+                        "about a quarter faster with acquisition; every other column is the same")
 
     p = sub.add_parser("sidebands", help="line table k*f_mesh + m*f_c of a recorded signal")
     p.add_argument("record", metavar="FILE.csv|FILE.npz", help="record written by 'planetfmu simulate' or 'cosim'")
@@ -318,7 +321,7 @@ def _run_to_csv(args, runner, **extra) -> None:
 def _simulate(args) -> None:
     from .runs.batch import iter_simulation
 
-    _run_to_csv(args, iter_simulation, exact_speed=args.exact_speed)
+    _run_to_csv(args, iter_simulation, exact_speed=args.exact_speed, fixed_frame=not args.no_fixed_frame)
 
 
 def _cosim(args) -> None:

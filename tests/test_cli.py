@@ -87,6 +87,18 @@ def test_simulate_interpolates_the_input_file_linearly(capsys, tmp_path):
     assert np.max(np.abs(loaded.columns["carrier_angle"] - exact)) < 1e-12 * exact[-1]
 
 
+def test_simulate_without_the_fixed_frame_writes_the_other_columns(capsys, tmp_path):
+    from planetfmu.runs.record_io import read_record
+
+    full, lean = tmp_path / "full.npz", tmp_path / "lean.npz"
+    for path, extra in ((full, []), (lean, ["--no-fixed-frame"])):
+        code, _, _ = run(capsys, "simulate", "--duration", "0.005", *extra, "--out", str(path))
+        assert code == 0
+    full_columns, lean_columns = read_record(full).columns, read_record(lean).columns
+    assert set(full_columns) - set(lean_columns) == {"ring_acc_fixed_x", "ring_acc_fixed_y"}
+    assert all((lean_columns[name] == full_columns[name]).all() for name in lean_columns)
+
+
 @pytest.mark.parametrize(
     "args, fragment",
     [

@@ -136,3 +136,24 @@ def test_acquired_fixed_frame_converges_as_the_rotation_is_applied_on_finer_inte
     assert steps[1] < 0.5 * steps[0] and steps[2] < 0.5 * steps[1]  # converging (measured about 1/M^2)
     error = np.max(np.abs(one - results[8])) / _rms(recorded)
     assert error < 1e-4  # Omega_c dt / 8 = 2e-5 of a jump; measured in the docs (docs/model.md)
+
+
+@pytest.mark.parametrize("antialias", [True, False])
+@pytest.mark.parametrize("linear", [False, True])
+def test_a_record_without_the_fixed_frame_keeps_every_other_column_bit_for_bit(antialias, linear):
+    # fixed_frame=False runs the engine without its ring-motion channels and the second decimator.
+    t = np.linspace(0.0, 0.02, 21)
+    speed = GEARSET.operation.input_speed * (1 + 0.05 * t / 0.02)
+    schedule = pf.InputSchedule(t, speed, np.full(t.size, 150.0), interpolation="linear" if linear else "hold")
+    full = pf.simulate(GEARSET, duration=0.02, antialias=antialias, inputs=schedule)
+    lean = pf.simulate(GEARSET, duration=0.02, antialias=antialias, inputs=schedule, fixed_frame=False)
+    assert lean.ring_acc_fixed_x is None and lean.ring_acc_fixed_y is None
+    expected = {name: values for name, values in full.columns().items() if not name.startswith("ring_acc_fixed")}
+    columns = lean.columns()
+    assert list(columns) == list(expected)
+    assert all(np.array_equal(columns[name], expected[name]) for name in expected)
+
+
+def test_fixed_frame_must_be_a_bool():
+    with pytest.raises(pf.InputError, match="fixed_frame must be True or False"):
+        pf.simulate(GEARSET, duration=1e-3, fixed_frame="no")

@@ -159,6 +159,7 @@ def iter_simulation(
     chunk_samples: int = _CHUNK_SAMPLES,
     progress: bool = False,
     exact_speed: bool = False,
+    fixed_frame: bool = True,
 ) -> Iterator[Record]:
     """Run the gear set and yield its record in chunks of ``chunk_samples``.
 
@@ -188,6 +189,12 @@ def iter_simulation(
         Decompose the model at every distinct input speed instead of
         interpolating while the speed changes (default False; see
         :class:`~planetfmu.dynamics.engine.Engine` and docs/time.md).
+    fixed_frame : bool
+        Record the ring's acceleration in the fixed frame,
+        ``ring_acc_fixed_x/y`` (m/s^2; default True).  False leaves them out
+        (the record's fields are then None) and skips the four ring-motion
+        channels and the second decimator they need: about a quarter of an
+        acquisition run's time.  Every other column is bit for bit the same.
 
     Raises
     ------
@@ -200,7 +207,9 @@ def iter_simulation(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples, linear_inputs=True,
     )
-    runner = _Run(gearset, inputs, sample_rate, antialias, start, total, exact_speed)
+    if not isinstance(fixed_frame, bool):
+        raise InputError(f"fixed_frame must be True or False, got {fixed_frame!r}")
+    runner = _Run(gearset, inputs, sample_rate, antialias, start, total, exact_speed, fixed_frame)
     with sample_progress(total, "simulate", progress) as bar:
         for first in range(0, total, chunk_samples):
             count = min(chunk_samples, total - first)
@@ -224,9 +233,10 @@ class _Run:
 
     def __init__(
         self, gearset: GearSet, inputs: InputSchedule, sample_rate: float, antialias: bool, start: str, total: int,
-        exact_speed: bool = False,
+        exact_speed: bool = False, fixed_frame: bool = True,
     ):
         self.gearset = gearset
+        self.fixed_frame = fixed_frame
         self.total = total
         self.inputs = inputs
         self.fs = sample_rate
@@ -238,7 +248,7 @@ class _Run:
         f_mesh = kinematics(gearset, speed0).mesh_frequency_hz
         self.engine = Engine(
             gearset, start=start, input_speed=speed0, input_torque=torque0, mesh_phase=-f_mesh * self.pre / sample_rate,
-            exact_speed=exact_speed, ring_motion=True,  # the ring's motion for the fixed-frame acceleration (.housing)
+            exact_speed=exact_speed, ring_motion=fixed_frame,  # the ring's motion for the fixed-frame acceleration (.housing)
         )
         self.public = ChannelLayout(gearset.geometry.planets).count
         self.ratio = carrier_speed(gearset, 1.0)
@@ -246,7 +256,7 @@ class _Run:
         self.exact_speed = exact_speed
         self.decimator = Decimator(self.filter, self.public) if self.filter else None
         # The fixed-frame acceleration through a decimator of its own: the public channels' stays as it was.
-        self.fixed_decimator = Decimator(self.filter, len(FIXED_FRAME)) if self.filter else None
+        self.fixed_decimator = Decimator(self.filter, len(FIXED_FRAME)) if self.filter and fixed_frame else None
         self.pending_angles: list[np.ndarray] = []
         self.initial_done = False
 
@@ -325,9 +335,10 @@ class _Run:
             start_angle = self.engine.carrier_angle
             samples = self._advance(n_steps, s, q, slopes, mean_edges=edges)
             blocks.append(samples.values[:, : self.public])
-            # Each internal mean rotated by the carrier angle at its centre (.housing, before the FIR).
-            omega, rate = self._interval_speeds(n_steps, s, slopes, (np.arange(L) + 0.5) / (L * self.fs))
-            fixed_blocks.append(fixed_frame_acceleration(samples.values, samples.carrier_angle, omega, rate))
+            if self.fixed_frame:
+                # Each internal mean rotated by the carrier angle at its centre (.housing, before the FIR).
+                omega, rate = self._interval_speeds(n_steps, s, slopes, (np.arange(L) + 0.5) / (L * self.fs))
+                fixed_blocks.append(fixed_frame_acceleration(samples.values, samples.carrier_angle, omega, rate))
             if np.ndim(s) == 0:
                 angles.append(start_angle + carrier_speed(self.gearset, s) * (np.arange(n_steps) / self.fs))
             else:  # a speed per step (and a ramp within it): the angle at each step's start
@@ -337,8 +348,12 @@ class _Run:
         self.next_step = last_step
         self.pending_angles.extend(angles)
         values = self.decimator.push(np.concatenate(blocks)) if blocks else np.zeros((0, self.public))
-        fixed = (self.fixed_decimator.push(np.concatenate(fixed_blocks)) if fixed_blocks
-                 else np.zeros((0, len(FIXED_FRAME))))
+        if not self.fixed_frame:
+            fixed = None
+        elif fixed_blocks:
+            fixed = self.fixed_decimator.push(np.concatenate(fixed_blocks))
+        else:
+            fixed = np.zeros((0, len(FIXED_FRAME)))
         all_angles = np.concatenate(self.pending_angles)
         # Step angles start at step -pre; output k's angle is that of step k.
         out_angles = all_angles[self.pre : self.pre + count]
@@ -363,10 +378,11 @@ class _Run:
             angles.append(s0.carrier_angle)
             values.append(s0.values[:, : self.public])
             speed0 = self.ratio * self.engine.input_speed
-            fixed.append(fixed_frame_acceleration(s0.values, s0.carrier_angle, speed0, self._rate_at(0)))
+            if self.fixed_frame:
+                fixed.append(fixed_frame_acceleration(s0.values, s0.carrier_angle, speed0, self._rate_at(0)))
             first, count = 1, count - 1
             if count == 0:
-                return np.concatenate(angles), np.concatenate(values), np.concatenate(fixed)
+                return np.concatenate(angles), np.concatenate(values), self._joined(fixed)
         # Sample k is the end of step k-1.
         steps = np.arange(first - 1, first - 1 + count)
         for step0, n_steps, s, q, slopes in self._runs(steps):
@@ -374,10 +390,15 @@ class _Run:
             samples = self._advance(n_steps, s, q, slopes, sample_times=times)
             angles.append(samples.carrier_angle)
             values.append(samples.values[:, : self.public])
-            # The speed at the end of each step (the end of a ramp).
-            omega, rate = self._interval_speeds(n_steps, s, slopes, np.array([1.0 / self.fs]))
-            fixed.append(fixed_frame_acceleration(samples.values, samples.carrier_angle, omega, rate))
-        return np.concatenate(angles), np.concatenate(values), np.concatenate(fixed)
+            if self.fixed_frame:
+                # The speed at the end of each step (the end of a ramp).
+                omega, rate = self._interval_speeds(n_steps, s, slopes, np.array([1.0 / self.fs]))
+                fixed.append(fixed_frame_acceleration(samples.values, samples.carrier_angle, omega, rate))
+        return np.concatenate(angles), np.concatenate(values), self._joined(fixed)
+
+    def _joined(self, fixed: list) -> np.ndarray | None:
+        """The point chunk's fixed-frame rows, or None without ``fixed_frame``."""
+        return np.concatenate(fixed) if self.fixed_frame else None
 
     def _rate_at(self, step: int) -> float:
         """Carrier acceleration (rad/s^2) over output step ``step``: 0 unless the schedule ramps (linear)."""

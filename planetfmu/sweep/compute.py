@@ -109,9 +109,10 @@ def _write_channels(group, plan: Plan, spec: RecordSpec, time_chunk: int) -> flo
     revolution, squares = -1.0, 0.0
     # The simulator's own chunking (as `planetfmu simulate` runs it), so the
     # samples equal that command's bit for bit; the writer regroups them.
+    # No sweep channel is a fixed-frame acceleration: leaving those out saves about a quarter of each run.
     chunks = iter_simulation(
         gearset, duration=run.duration, revolutions=run.revolutions, sample_rate=run.sample_rate,
-        coupling=run.coupling, antialias=run.antialias,
+        coupling=run.coupling, antialias=run.antialias, fixed_frame=False,
     )
     for chunk in chunks:
         values = {}
