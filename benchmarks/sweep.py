@@ -60,7 +60,7 @@ def _simulate_all(configs: list[dict], duration: float) -> float:
 
     started = time.perf_counter()
     for config in configs:
-        simulate(gearset_from_dict(config), duration=duration)
+        simulate(gearset_from_dict(config), duration=duration, fixed_frame=False)  # as the sweep runs it
     return time.perf_counter() - started
 
 
