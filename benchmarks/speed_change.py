@@ -94,6 +94,7 @@ def main() -> None:
         )
     if not args.no_fmus:
         # The same through the FMU chain at a 1 ms step with 50-sample frames (how a motor FMU's speed arrives).
+        import shutil
         import tempfile
 
         from planetfmu.masters import cosimulate
@@ -116,6 +117,7 @@ def main() -> None:
             result[f"fmu_k50_{mode}_constant_ms_per_step"] = round(per_step["constant"], 2)
             result[f"fmu_k50_{mode}_ramp_ms_per_step"] = round(per_step["ramp_1ms"], 2)
             result[f"fmu_k50_{mode}_ramp_cost_vs_constant"] = round(per_step["ramp_1ms"] / per_step["constant"], 2)
+        shutil.rmtree(fmu_dir, ignore_errors=True)  # the FMUs built for this run
     for key, value in result.items():
         print(f"{key:44s} {value}")
     print(json.dumps(result))

@@ -88,7 +88,7 @@ def _parser() -> argparse.ArgumentParser:
                         "instead of interpolating between speed nodes while it changes")
     p.add_argument("--no-fixed-frame", action="store_true",
                    help="leave out ring_acc_fixed_x/y (the ring's acceleration in the fixed frame): "
-                        "about a quarter faster with acquisition; every other column is the same")
+                        "a run with acquisition then takes about 27 %% less time; every other column is the same")
 
     p = sub.add_parser("sidebands", help="line table k*f_mesh + m*f_c of a recorded signal")
     p.add_argument("record", metavar="FILE.csv|FILE.npz", help="record written by 'planetfmu simulate' or 'cosim'")

@@ -11,12 +11,14 @@ Parker (2000), J. Sound Vib. 236:561-573 (the rule of docs/model.md,
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 import planetfmu as pf
+from planetfmu.config import Errors, ToothFault
 from planetfmu.dynamics.channels import ChannelLayout
 from planetfmu.dynamics.engine import Engine
 from planetfmu.dynamics.housing import fixed_frame_acceleration, rotate
@@ -138,20 +140,39 @@ def test_acquired_fixed_frame_converges_as_the_rotation_is_applied_on_finer_inte
     assert error < 1e-4  # Omega_c dt / 8 = 2e-5 of a jump; measured in the docs (docs/model.md)
 
 
+def _all_fields_but_fixed(record) -> dict:
+    return {f.name: getattr(record, f.name) for f in dataclasses.fields(record) if not f.name.startswith("ring_acc_fixed")}
+
+
+def _lean_equals_full(gearset, **options):
+    # fixed_frame=False runs the engine without its ring-motion channels and the second decimator.
+    full = pf.simulate(gearset, **options)
+    lean = pf.simulate(gearset, fixed_frame=False, **options)
+    assert lean.ring_acc_fixed_x is None and lean.ring_acc_fixed_y is None
+    expected, got = _all_fields_but_fixed(full), _all_fields_but_fixed(lean)
+    assert [name for name in expected if not np.array_equal(got[name], expected[name])] == []
+
+
 @pytest.mark.parametrize("antialias", [True, False])
 @pytest.mark.parametrize("linear", [False, True])
-def test_a_record_without_the_fixed_frame_keeps_every_other_column_bit_for_bit(antialias, linear):
-    # fixed_frame=False runs the engine without its ring-motion channels and the second decimator.
+def test_a_record_without_the_fixed_frame_keeps_every_other_field_bit_for_bit(antialias, linear):
     t = np.linspace(0.0, 0.02, 21)
     speed = GEARSET.operation.input_speed * (1 + 0.05 * t / 0.02)
     schedule = pf.InputSchedule(t, speed, np.full(t.size, 150.0), interpolation="linear" if linear else "hold")
-    full = pf.simulate(GEARSET, duration=0.02, antialias=antialias, inputs=schedule)
-    lean = pf.simulate(GEARSET, duration=0.02, antialias=antialias, inputs=schedule, fixed_frame=False)
-    assert lean.ring_acc_fixed_x is None and lean.ring_acc_fixed_y is None
-    expected = {name: values for name, values in full.columns().items() if not name.startswith("ring_acc_fixed")}
-    columns = lean.columns()
-    assert list(columns) == list(expected)
-    assert all(np.array_equal(columns[name], expected[name]) for name in expected)
+    _lean_equals_full(GEARSET, duration=0.02, antialias=antialias, inputs=schedule)
+
+
+@pytest.mark.parametrize("antialias", [True, False])
+@pytest.mark.parametrize("case", ["all errors", "crack"])
+def test_without_the_fixed_frame_excited_gear_sets_keep_every_other_field_bit_for_bit(case, antialias):
+    # The exciters' output rows are formed apart from the ring-motion ones, as the structural modes' are.
+    if case == "crack":
+        gearset = dataclasses.replace(GEARSET, faults=(ToothFault("sun", 1, "crack", 0.3),))
+    else:
+        gearset = dataclasses.replace(GEARSET, errors=Errors(
+            sun_planet_transmission_error=(0.5e-6,) * 4, ring_planet_transmission_error=(0.5e-6,) * 4,
+            sun_eccentricity=10e-6, carrier_eccentricity=5e-6))
+    _lean_equals_full(gearset, duration=0.01, antialias=antialias, coupling="per-planet")
 
 
 def test_fixed_frame_must_be_a_bool():

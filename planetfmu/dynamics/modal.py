@@ -419,7 +419,9 @@ class SpeedDynamics:
             for u in range(U):
                 B = reduced.exciter_forcing(schedule.state_stiffness[u])
                 forcing.append(data.Vinv.data[u] @ (B @ W))
-                direct.append(reduced.exciter_output_map(schedule.state_stiffness[u], B) @ W)
+                direct_map = reduced.exciter_output_map(schedule.state_stiffness[u], B)
+                public = reduced.layout.count  # the public rows apart, as for out_modal
+                direct.append(np.concatenate([direct_map[:public] @ W, direct_map[public:] @ W]))
             self._exciter_parts = (np.array(forcing), np.array(direct))
         self._assemble()
         self._cycle_maps = None
@@ -458,7 +460,10 @@ class SpeedDynamics:
             aug_trans[:, :m, m:] = trans @ g[pairs[:, 0]] - g[pairs[:, 1]]
             aug_trans[:, m:, m:] = np.eye(e)
             trans_offset = np.concatenate([trans_offset, np.zeros((trans.shape[0], e))], axis=1)
-            exciter_out = out_modal @ g + direct  # (U, outputs, e)
+            # (U, outputs, e): the public rows apart from the internal ones, as for out_modal above
+            # (a product over all rows may round the public ones differently).
+            p = self.public_outputs
+            exciter_out = np.concatenate([out_modal[:, :p] @ g, out_modal[:, p:] @ g], axis=1) + direct
             out_modal = np.concatenate([out_modal, exciter_out], axis=2)
             exciter_lam = np.broadcast_to(mu, (U, e))
             half = _joined(half, _exciter_half_modes(mu, exciter_out), m)

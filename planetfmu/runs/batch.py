@@ -207,8 +207,9 @@ def iter_simulation(
         gearset, duration=duration, revolutions=revolutions, sample_rate=sample_rate,
         coupling=coupling, inputs=inputs, chunk_samples=chunk_samples, linear_inputs=True,
     )
-    if not isinstance(fixed_frame, bool):
+    if not isinstance(fixed_frame, (bool, np.bool_)):
         raise InputError(f"fixed_frame must be True or False, got {fixed_frame!r}")
+    fixed_frame = bool(fixed_frame)
     runner = _Run(gearset, inputs, sample_rate, antialias, start, total, exact_speed, fixed_frame)
     with sample_progress(total, "simulate", progress) as bar:
         for first in range(0, total, chunk_samples):
