@@ -112,7 +112,7 @@ def iter_run(
     # One row per sample: the gearbox outputs read, then the sensor outputs read.
     gb_names = ["carrier_angle"] + layout.names + list(FIXED_FRAME)
     se_names = ["signal"] + [f"mf_{i}" for i in range(1, n + 1)]
-    wired = [gb_names.index(source) for source, _ in wiring]  # gearbox value feeding each sensor input
+    wired = np.array([gb_names.index(source) for source, _ in wiring])  # gearbox value feeding each sensor input
     gearbox = FmuInstance(gearbox_path, "gearbox")
     sensor = None
     bar = None
@@ -124,32 +124,28 @@ def iter_run(
         se_in_names = [target for _, target in wiring]
         se_in = sensor.refs(se_in_names)
         se_out = sensor.refs(se_names)
-
-        def wire(gb_values):
-            return [gb_values[i] for i in wired]
+        # Ports with ctypes buffers built once: fmpy's getReal/setReal build them at every call.
+        gb_in_port, gb_out_port = RealPort(gearbox.fmu, gb_in), RealPort(gearbox.fmu, gb_out)
+        se_in_port, se_out_port = RealPort(sensor.fmu, se_in), RealPort(sensor.fmu, se_out)
 
         gearbox.initialise({**gb_params, "input_speed": float(speeds[0]), "input_torque": float(torques[0])})
-        gb_values = gearbox.call(gearbox.fmu.getReal, gb_out)
-        sensor.initialise({**se_params, **dict(zip(se_in_names, wire(gb_values)))})
+        gb_values = gearbox.call(gb_out_port.get)
+        sensor.initialise({**se_params, **dict(zip(se_in_names, gb_values[wired].tolist()))})
         delay = gearbox.integer("acquisition_delay_steps")
 
         rows: list[list[float]] = []
         first_label = 0
         if delay == 0:
-            rows.append(list(gb_values) + list(sensor.call(sensor.fmu.getReal, se_out)))
+            rows.append(gb_values.tolist() + sensor.call(se_out_port.get).tolist())
         bar = sample_progress(total, "cosim", progress)
         steps = total - 1 + delay
-        # Ports with ctypes buffers built once: fmpy's getReal/setReal build them at every call.
-        gb_in_port, gb_out_port = RealPort(gearbox.fmu, gb_in), RealPort(gearbox.fmu, gb_out)
-        se_in_port, se_out_port = RealPort(sensor.fmu, se_in), RealPort(sensor.fmu, se_out)
-        wired_index = np.array(wired)
         for k in range(steps):
             t = k / fs
             m = min(k, total - 1)  # beyond the record the last inputs are held
             gearbox.call(gb_in_port.set, (speeds[m], torques[m]))
             gearbox.call(gearbox.fmu.doStep, t, 1.0 / fs)
             gb_values = gearbox.call(gb_out_port.get)
-            sensor.call(se_in_port.set, gb_values[wired_index])
+            sensor.call(se_in_port.set, gb_values[wired])
             sensor.call(sensor.fmu.doStep, t, 1.0 / fs)
             label = k + 1 - delay
             if label >= 0:
