@@ -585,16 +585,14 @@ class SpeedDynamics:
         s_j = sum_{l<j} M^l c (c = :attr:`cycle_offset`).  Kept until the
         cycle map changes.
         """
-        cached = self.__dict__.get("_cycle_powers")
-        if cached is None or cached[0] is not self.cycle_map:
+        if not self.has_cycle_powers():
             M, c = self.cycle_map, self.cycle_offset
             powers, offsets = [M], [c]
             for _ in range(CYCLE_BLOCK - 1):
                 powers.append(M @ powers[-1])
                 offsets.append(M @ offsets[-1] + c)
-            cached = (M, np.concatenate(powers), np.array(offsets))
-            self._cycle_powers = cached
-        return cached[1], cached[2]
+            self._cycle_powers = (M, np.concatenate(powers), np.array(offsets))
+        return self._cycle_powers[1], self._cycle_powers[2]
 
     def periodic_start(self, torque: float, exciter: np.ndarray | None = None) -> np.ndarray:
         """Modal state at the start of segment 0 on the steady state.
