@@ -44,8 +44,9 @@ class PlanetaryGearbox(slaves.GearboxSlave, Fmi2Slave):
         self._specs = fmi.gearbox_variables(self._base, self._frame_size)
         fmi.register(self, self._specs, pythonfmu)
         self._channels = fmi.output_names(self._base.geometry.planets)  # the engine's channels, in its order
-        if self._frame_size > 1:  # the (channels + carrier_angle_frame, K) view of the frame buffer
+        if self._frame_size > 1:  # the (channels + carrier_angle_frame, K) and (fixed frame, K) views of the frame buffer
             self._frame_block = self._frames.block(self._channels + list(fmi.FRAME_CHANNELS), self._frame_size)
+            self._fixed_block = self._frames.block(list(fmi.FIXED_FRAME), self._frame_size)
         self._stream = None
         self._start_time = 0.0
 

@@ -75,8 +75,10 @@ class GearboxSlave:
     refuses, unchanged, every step it cannot take.  A subclass sets, in ``__init__``
     after registering its variables: ``_base`` (the build's gear set),
     ``_frame_size`` (K), ``_specs`` (the FMI 2 variable specs),
-    ``_start_time`` (where the stream starts) and ``_stream = None``; and
-    implements ``exit_initialization_mode`` and :meth:`_publish`.
+    ``_start_time`` (where the stream starts), ``_stream = None`` and, for
+    K > 1, ``_fixed_block`` (the (2, K) frame-buffer view of the fixed-frame
+    outputs, unless it overrides :meth:`_publish_fixed`); and implements
+    ``exit_initialization_mode`` and :meth:`_publish`.
     """
 
     FMI = "fmi2"  # the FMI function prefix, for messages
@@ -147,10 +149,7 @@ class GearboxSlave:
         if self._frame_size == 1:
             self.__dict__.update(variables.fixed_frame_outputs(out))
             return
-        block = self.__dict__.get("_fixed_block")
-        if block is None:  # the (2, K) view of the frame buffer, found once
-            block = self._fixed_block = self._frames.block(list(variables.FIXED_FRAME), self._frame_size)
-        variables.write_fixed_frame(block, out)
+        variables.write_fixed_frame(self._fixed_block, out)
 
     def _before_step(self, current_time):
         """Called with the stream in place before it steps from ``current_time``."""
